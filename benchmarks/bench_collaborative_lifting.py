@@ -48,7 +48,7 @@ def main() -> None:
     data = np.concatenate(models.demos["leader"] + models.demos["follower"])
     rows = data[np.linspace(0, len(data) - 1, 2000).astype(int)]
     with threadpool_limits(1):
-        for mode in ("input", "joint"):
+        for mode in ("input", "joint", "mixed"):
             model = models.lifting_gmr(mode)
             us = _per_call_us(lambda r, m=model: m.query(r[0], r[1], r[2]), rows)
             print(f"LiftingGMR.query (mode={mode}, K={g.n_components_}): {us:8.1f} us/tick")

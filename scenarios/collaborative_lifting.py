@@ -19,8 +19,9 @@ bottom:
   follows / partner leads; teacher leads / partner follows), two partners, several lifts;
   ``(x, xd, F)`` sampled at 200 Hz.
 * **learner**: one GMM per role (scikit-learn EM, k-means init, K by BIC), merged with equal
-  role priors; GMR eqs. (2)-(3): ``xd_hat`` regressed on ``(x, F)`` and ``x_hat`` on
-  ``(xd, F)``, weighted by eq. (3) on the full current sample (``gmr_mode="joint"``).
+  role priors; GMR eqs. (2)-(3): ``xd_hat`` regressed on ``(x, F)`` (weights on those
+  inputs) and ``x_hat`` on ``(xd, F)`` (weights of eq. (3) on the full current sample),
+  ``gmr_mode="mixed"``.
 * **controller** (:class:`lfd_drake.systems.lifting.GMRAdmittanceController`): eq. (4),
   with an optional out-of-distribution guard and an HMM-weighted variant.
 * **metric** (:func:`evaluate`): the paper's Sec. IV with 13 new subjects and 71 trials --
@@ -54,6 +55,7 @@ from lfd_drake.learning.lifting import (
     AdmittanceParams,
     LiftingGMR,
     PartnerParams,
+    cusum_engage_level,
     fit_role_hmm,
     fit_role_mixture,
     guard_threshold,
@@ -87,12 +89,19 @@ class Config:
         bic_candidates: ``K`` candidates per role (BIC).
         kp, kv: Gains of eq. (4).
         max_accel, max_speed: Limits of eq. (4).
-        gmr_mode: ``"joint"`` (default): the weights of eq. (3) as printed, on the full
-            current sample ``(x, xd, F)``; ``"input"``: textbook GMR weights on the
-            regression inputs only (``E[. | inputs]``). With ``"input"`` the position
-            regression ``x_hat = E[x | xd=0, F=0]`` at rest mixes the start and the goal
-            components, so eq. (4) drags a resting robot to mid-height by itself and it
-            leads every lift; the joint weights keep ``x_hat`` at the start or the goal.
+        gmr_mode: ``"mixed"`` (default): the velocity target ``xd_hat = E[xd | x, F]``
+            with the textbook GMR weights on its inputs ``(x, F)``, the position target
+            ``x_hat`` with the weights of eq. (3) on the full sample ``(x, xd, F)``.
+            ``"joint"``: eq. (3) on the full sample for both; ``"input"``: input weights
+            for both. Why: with the joint weights the velocity target depends on the
+            current velocity through the weights, which select the components that
+            predict that same velocity -- a positive velocity feedback that keeps a
+            leading robot at mid-lift speed past the goal (it ran to the rig's limit
+            against every follower-like subject). With the input weights the position
+            target ``x_hat = E[x | xd=0, F=0]`` at rest mixes the start and the goal
+            components, so eq. (4) drags a resting robot to mid-height by itself; the
+            joint weights keep ``x_hat`` at the start or the goal (there ``x`` in the
+            weights is the intended anchoring of eq. (4)'s position term).
         force_noise_N: Wrist F/T noise.
         compensate_inertia: The wrist force has the beam's inertia removed (its mass is
             known, as in the paper), in demonstrations and reproductions alike.
@@ -106,17 +115,25 @@ class Config:
             log-likelihood of the demonstrations (every teaching partner's lifts scored by
             a mixture fitted without that partner, :func:`heldout_loglik` -- what a new
             person's ordinary lift looks like to the model), minus ``guard_margin`` nats.
+        guard_cusum: Engage the guard on accumulated evidence (default): a CUSUM of the
+            log-likelihood deficit below the threshold, engaging at the largest deficit any
+            held-out demonstration replay accumulates (:func:`cusum_engage_level` on the same
+            held-out log-likelihoods as the threshold). An abrupt stop puts ``log p``
+            ~100 nats below the threshold on its first sample, so the guard engages within
+            one or two ticks; the fixed 0.1 s dwell (``guard_cusum=False``) lets the learned
+            law accelerate up against the brake for those 0.1 s, which sets the peak jerk
+            and force.
         guard_engage_s, guard_release_nats, guard_release_s, guard_tau: The guard's
             latch and blend (see :class:`~lfd_drake.learning.lifting.AdmittanceParams`):
-            engage after 0.1 s continuously below the threshold (an abrupt stop drives
-            ``log p`` hundreds of nats below it within a tenth of a second and keeps it
-            there; a shorter window trips on single noisy samples, a longer one lets the
-            force against a braking partner build up, ~200 N/s with the paper's law),
+            with ``guard_cusum=False`` engage after 0.1 s continuously below the threshold;
             release after 0.5 s continuously 5 nats above it, blend with a 0.1 s time
             constant.
-        guard_jerk_factor: While the guard blends, the commanded acceleration is
-            jerk-limited to this factor times the largest demonstrated jerk (the hand-over
-            should be no jerkier than the teacher's own lifts).
+        guard_jerk_factor: While the guard blends, the commanded acceleration may be
+            jerk-limited to this factor times the largest demonstrated jerk. Default
+            ``inf`` (no limit): against a braking partner the limit holds the learned
+            upward acceleration for longer (the acceleration may fall only at the teacher's
+            jerk), so the force against the brake rises instead of falling; the hand-over
+            is smoothed by the blend factor's filter (``guard_tau``) instead.
         guard_quiet_force_N: The guard also releases once ``|F|`` stays below this force and
             the beam rests (``|xd|`` below ``settle_speed``) for ``guard_release_s``: the
             force conflict it protects against is over (2 N: a few times the wrist noise
@@ -137,7 +154,7 @@ class Config:
     kv: float = 12.0
     max_accel: float = 3.0
     max_speed: float = 0.6
-    gmr_mode: str = "joint"
+    gmr_mode: str = "mixed"
     force_noise_N: float = 0.3
     compensate_inertia: bool = True
     n_subjects: int = 13
@@ -149,11 +166,12 @@ class Config:
     plan: tuple = ()
     guard_quantile: float = 0.005
     guard_margin: float = 0.0
+    guard_cusum: bool = True
     guard_engage_s: float = 0.1
     guard_release_nats: float = 5.0
     guard_release_s: float = 0.5
     guard_tau: float = 0.1
-    guard_jerk_factor: float = 1.0
+    guard_jerk_factor: float = float("inf")
     guard_quiet_force_N: float = 2.0
     goal_band_m: float = 0.06
     settle_speed: float = 0.03
@@ -180,7 +198,8 @@ class Config:
         if unknown:
             raise ValueError(f"unknown behaviours in behaviour_mix: {sorted(unknown)}")
         if self.gmr_mode not in ("input", "joint", "mixed"):
-            raise ValueError(f"gmr_mode must be 'input' or 'joint', got {self.gmr_mode!r}")
+            raise ValueError(f"gmr_mode must be 'input', 'joint' or 'mixed', got "
+                             f"{self.gmr_mode!r}")
 
 
 @dataclass
@@ -191,6 +210,7 @@ class LiftModels:
         gmr: Merged :class:`~lfd_drake.learning.gmr.GMR` over ``(x, xd, F)``.
         hmm: ``(startprob, transmat)`` of the HMM-weighted variant.
         guard_threshold: OOD log-likelihood threshold (nats).
+        guard_engage_nats: CUSUM engage level of the guard (nats; 0: fixed dwell).
         demos: ``{"leader": [...], "follower": [...]}`` ``(T, 3)`` arrays (robot's role).
         demo_stats: Reference values for the success definition.
     """
@@ -200,8 +220,10 @@ class LiftModels:
     guard_threshold: float
     demos: dict
     demo_stats: dict
+    guard_engage_nats: float = 0.0
 
-    def lifting_gmr(self, mode: str = "input") -> LiftingGMR:
+    def lifting_gmr(self, mode: str = "mixed") -> LiftingGMR:
+        """The controller's GMR; the default ``mode`` is :class:`Config`'s default."""
         return LiftingGMR(self.gmr, mode=mode)
 
 
@@ -405,8 +427,9 @@ def teach(config: Config, seed: int, progress: bool = True) -> LiftModels:
     k_roles = (int(np.sum(gmr.component_source_ == LEADER)),
                int(np.sum(gmr.component_source_ == FOLLOWER)))
     held = heldout_loglik(demos["leader"], demos["follower"], groups, k_roles,
-                          random_state=make_rng(seed, 5))
-    thr = guard_threshold(held, config.guard_quantile, config.guard_margin)
+                          random_state=make_rng(seed, 5), per_lift=True)
+    thr = guard_threshold(np.concatenate(held), config.guard_quantile, config.guard_margin)
+    engage = cusum_engage_level(held, thr) if config.guard_cusum else 0.0
     hmm = fit_role_hmm(gmr, every, random_state=make_rng(seed, 4))
     dt = config.control_dt_s
     stats = {
@@ -422,7 +445,7 @@ def teach(config: Config, seed: int, progress: bool = True) -> LiftModels:
     }
     return LiftModels(gmr=gmr, hmm=hmm, guard_threshold=thr,
                       demos={"leader": demos["leader"], "follower": demos["follower"]},
-                      demo_stats=stats)
+                      demo_stats=stats, guard_engage_nats=engage)
 
 
 # ------------------------------------------------------------------------------ trials
@@ -430,6 +453,8 @@ def controller_params(config: Config, models: LiftModels, guard: bool) -> Admitt
     return AdmittanceParams(kp=config.kp, kv=config.kv, dt=config.control_dt_s,
                             max_accel=config.max_accel, max_speed=config.max_speed,
                             guard=guard, guard_threshold=models.guard_threshold,
+                            guard_engage_nats=(models.guard_engage_nats if config.guard_cusum
+                                               else 0.0),
                             guard_engage_s=config.guard_engage_s,
                             guard_release_nats=config.guard_release_nats,
                             guard_release_s=config.guard_release_s, guard_tau=config.guard_tau,
@@ -535,9 +560,10 @@ def assess(config: Config, models: LiftModels, tr: dict, partner: PartnerParams)
         jerk_t = np.abs(jerk_of(xd, dt))
         out["after_brake_peak_jerk"] = float(jerk_t[after].max())
         # The brake's own impact (the partner stops the beam within ~30 ms) sets a jerk peak
-        # no likelihood detector can pre-empt; from the end of the guard's detection window
-        # (+ 50 ms of hand-over) on, the jerk is the robot's response.
-        late = t >= partner.switch_times[0] + partner.delay + config.guard_engage_s + 0.05
+        # no likelihood detector can pre-empt; from 0.15 s after the brake on (a fixed
+        # window: the 0.1 s dwell of the fixed-time rule plus 50 ms of hand-over), the jerk
+        # is the robot's response.
+        late = t >= partner.switch_times[0] + partner.delay + 0.15
         out["after_detection_peak_jerk"] = float(jerk_t[late].max())
         pushes = after & (tr["xd_star"] > 0.02) & (f < -3.0)
         out["pushes_up_s"] = float(np.sum(pushes) * dt)
@@ -770,6 +796,7 @@ def evaluate(config: Config, models: LiftModels, ctx):
         },
         "guard": {
             "threshold_nats": models.guard_threshold,
+            "engage_level_nats": models.guard_engage_nats,
             "success_rate_other_trials": _rate([r["gmr"]["success"] for r in others]),
             "success_rate_other_trials_guarded": _rate([r["guarded"]["success"]
                                                         for r in others]),
@@ -879,7 +906,8 @@ def _markdown(config: Config, m: dict) -> str:
         f"{a['pushes_up_s_guarded']:.2f} |",
         f"| success rate, all other trials | {g['success_rate_other_trials']:.2f} | "
         f"{g['success_rate_other_trials_guarded']:.2f} |", "",
-        f"Guard threshold {g['threshold_nats']:.1f} nats (held-out quantile); it engaged in "
+        f"Guard threshold {g['threshold_nats']:.1f} nats (held-out quantile), CUSUM engage "
+        f"level {g['engage_level_nats']:.1f} nats (0: fixed dwell); it engaged in "
         f"{g['n_abrupt_trials_engaged']}/{a['n_trials']} abrupt-stop trials and in "
         f"{g['n_other_trials_engaged']}/{g['n_other_trials']} other trials; the outcome "
         f"(success or not) of {g['n_other_trials_outcome_changed']} other trials differs "

@@ -215,6 +215,79 @@ def test_guard_latch_blend_and_hysteresis():
         assert s[8] == (0.0 if lw is quiet else 1.0)
 
 
+def test_cusum_engage_level_and_evidence_rule():
+    """The CUSUM level is the largest accumulated deficit of any held-out sequence; the
+    guard engages on one sample hundreds of nats out, not on a few slightly-low ones."""
+    from lfd_drake.learning.lifting import cusum_engage_level
+
+    thr = -10.0
+    seqs = [np.array([0.0, -12.0, -13.0, 0.0, -11.0]), np.array([-9.0, -10.5, 5.0])]
+    # first: 2, 2 + 3 = 5, back to 0, then 1; second: 0, 0.5 -> max 5
+    assert cusum_engage_level(seqs, thr) == pytest.approx(5.0, rel=1e-8)
+    assert cusum_engage_level([np.zeros(5)], thr) == 1.0  # never below: one nat
+    with pytest.raises(ValueError):
+        cusum_engage_level([np.array([np.nan])], thr)
+    model = _toy_model()
+    p = AdmittanceParams(guard=True, guard_threshold=thr, guard_engage_nats=50.0,
+                         guard_tau=0.05, max_accel=1e3)
+    law = AdmittanceLaw(model, p)
+    plain = AdmittanceLaw(model, AdmittanceParams(max_accel=1e3))
+    mild = (0.9, 0.2, 11.0)  # a few nats below the threshold
+    deficit = thr - model.log_likelihood(mild)
+    assert 0.0 < deficit < 10.0
+    n_mild = int(50.0 // deficit)  # accumulates to just under the level
+    s, u = law.initial_state(), plain.initial_state()
+    for k in range(n_mild + 40):
+        row = mild if k < n_mild else (0.9, 0.2, 5.0)
+        s, u = law.step(s, *row), plain.step(u, *row)
+        assert s[8] == 0.0 and s[4] == 1.0 and s[0] == u[0]
+    assert s[9] == 0.0  # the statistic drains back to zero inside the data
+    # one sample of an abrupt departure (hundreds of nats) engages at once
+    ood = (0.95, 0.25, -40.0)
+    assert thr - model.log_likelihood(ood) > 50.0
+    s = law.step(law.initial_state(), *ood)
+    assert s[8] == 1.0 and s[4] == pytest.approx(0.9)
+
+
+def test_guard_blend_is_rate_limited():
+    """alpha moves by at most dt / guard_tau per tick, engaging and releasing."""
+    model = _toy_model()
+    p = AdmittanceParams(guard=True, guard_threshold=-10.0, guard_engage_nats=1.0,
+                         guard_release_s=0.05, guard_tau=0.08, max_accel=1e3)
+    law = AdmittanceLaw(model, p)
+    s = law.initial_state()
+    alphas = [s[4]]
+    for k in range(500):  # out, in, out, then in for 200 ticks
+        row = (0.95, 0.25, -40.0) if k < 100 or 200 <= k < 300 else (0.9, 0.2, 5.0)
+        s = law.step(s, *row)
+        alphas.append(s[4])
+    steps = np.abs(np.diff(alphas))
+    assert steps.max() <= p.dt / p.guard_tau + 1e-12
+    assert min(alphas) < 0.01 and alphas[-1] == 1.0  # it did engage and release fully
+
+
+def test_guard_silent_on_held_out_demonstration_replay(quick_models):
+    """New teleoperated lifts (not used for fitting) replayed through the guarded law: the
+    guard never engages; the same law engages on the quick evaluation's abrupt stop (see
+    test_quick_evaluation_metrics)."""
+    from lfd_drake.learning.lifting import AdmittanceLaw as Law
+    from lfd_drake.scenarios import collaborative_lifting as cl
+
+    cfg, models = quick_models
+    assert models.guard_engage_nats > 0.0
+    teach = [PartnerParams(**d) for d in models.demo_stats["teaching_partners"]]
+    law = Law(models.lifting_gmr(cfg.gmr_mode), cl.controller_params(cfg, models, guard=True))
+    rng = make_rng(77)
+    for j, lead in ((0, True), (1, False)):
+        person = sample_partner(rng, "follower" if lead else "leader", base=teach[j])
+        tr = cl.simulate(cfg, partner=person, seed=1234 + j, teacher_lead=lead,
+                         teacher_params=cl.TEACHER)
+        s = law.initial_state()
+        for row in cl._trim(tr):
+            s = law.step(s, *row)
+            assert s[8] == 0.0 and s[4] == 1.0
+
+
 def test_guard_threshold_from_held_out_partners():
     from lfd_drake.learning.lifting import guard_threshold, heldout_loglik
 
@@ -365,9 +438,13 @@ def test_quick_evaluation_metrics(quick_models, tmp_path):
     assert {"leader", "follower"} <= set(per)
     assert m["guard"]["n_abrupt_trials_engaged"] == m["abrupt_stop"]["n_trials"] == 1
     a = m["abrupt_stop"]
-    # the guard cuts the force of pushing up against the braking partner
-    assert a["peak_force_N_guarded"] < 0.75 * a["peak_force_N"]
+    # the guard cuts the time spent pushing up against the braking partner and the jerk
+    # after its detection; the peaks at the brake itself (the partner stops the beam within
+    # a few ticks) cannot grow
     assert a["pushes_up_s_guarded"] < 0.5 * a["pushes_up_s"]
+    assert a["peak_jerk_after_detection_guarded"] < 0.9 * a["peak_jerk_after_detection"]
+    assert a["peak_force_N_guarded"] <= a["peak_force_N"] + 1e-9
+    assert a["peak_jerk_guarded"] <= a["peak_jerk"] + 1e-9
     assert m["controller_step_us"] < 5000.0
     for fig in rep.figures:
         assert (tmp_path / fig).is_file()

@@ -45,7 +45,7 @@ from lfd_drake.learning.serialization import load_arrays, save_arrays
 __all__ = [
     "X", "XD", "F", "LEADER", "FOLLOWER", "min_jerk", "fit_role_mixture", "LiftingGMR",
     "AdmittanceParams", "AdmittanceLaw", "fit_role_hmm", "PartnerParams", "sample_partner",
-    "partner_force", "BEHAVIOURS", "guard_threshold", "heldout_loglik",
+    "partner_force", "BEHAVIOURS", "guard_threshold", "heldout_loglik", "cusum_engage_level",
 ]
 
 #: Column indices of the joint vector ``(x, xd, F)``.
@@ -347,7 +347,7 @@ class LiftingGMR:
 
 
 def heldout_loglik(leader_demos, follower_demos, groups, n_components: tuple[int, int],
-                   covariance_reg: float = 1e-5, random_state=None) -> np.ndarray:
+                   covariance_reg: float = 1e-5, random_state=None, per_lift: bool = False):
     """``log p(xi)`` of every demonstration sample under a mixture that never saw its group.
 
     Leave-one-group-out: for every group ``g`` (the teaching partner of a lift), both role
@@ -365,8 +365,11 @@ def heldout_loglik(leader_demos, follower_demos, groups, n_components: tuple[int
         covariance_reg: As in :func:`fit_role_mixture`.
         random_state: Seed or generator of the EM initialisations.
 
+        per_lift: Return one array per lift instead of their concatenation.
+
     Returns:
-        1-D array of the held-out log-likelihoods of all samples.
+        1-D array of the held-out log-likelihoods of all samples (ordered by group, then
+        role, then lift), or with ``per_lift`` the list of the per-lift arrays (same order).
 
     Raises:
         ValueError: fewer than two groups.
@@ -390,7 +393,7 @@ def heldout_loglik(leader_demos, follower_demos, groups, n_components: tuple[int
             for d, gi in zip(demos[role], groups[role], strict=True):
                 if gi == g:
                     out.append(model.log_likelihood_many(d))
-    return np.concatenate(out)
+    return out if per_lift else np.concatenate(out)
 
 
 def guard_threshold(loglik, quantile: float = 0.005, margin: float = 0.0) -> float:
@@ -409,6 +412,35 @@ def guard_threshold(loglik, quantile: float = 0.005, margin: float = 0.0) -> flo
     return float(np.quantile(ll, quantile) - margin)
 
 
+def cusum_engage_level(loglik_sequences, threshold: float) -> float:
+    """CUSUM engage level: the largest accumulated deficit of any held-out lift (nats).
+
+    For every sequence ``l_t`` (one held-out demonstration replay, normally from
+    :func:`heldout_loglik` with ``per_lift=True``) the one-sided CUSUM
+    ``S_t = max(0, S_{t-1} + threshold - l_t)`` is run from ``S_0 = 0``; the level is the
+    largest ``S_t`` over all of them, i.e. the smallest level at which none of the held-out
+    lifts would have engaged the guard (``S >= level`` engages; a lift reaching exactly the
+    level does, which is why the level is raised by a relative ``1e-9`` and ``1e-9`` nats).
+    If no held-out sample falls below the threshold the level is the deficit of a single
+    sample one nat below it (1 nat).
+
+    Raises:
+        ValueError: no sequence, or non-finite values.
+    """
+    seqs = [np.asarray(s, dtype=float).reshape(-1) for s in loglik_sequences]
+    if not seqs or not all(s.size and np.all(np.isfinite(s)) for s in seqs):
+        raise ValueError("cusum_engage_level needs non-empty finite log-likelihood sequences")
+    if not np.isfinite(threshold):
+        raise ValueError(f"threshold must be finite, got {threshold}")
+    top = 0.0
+    for seq in seqs:
+        c = 0.0
+        for v in threshold - seq:
+            c = c + v if c + v > 0.0 else 0.0
+            top = c if c > top else top
+    return float(top * (1.0 + 1e-9) + 1e-9) if top > 0.0 else 1.0
+
+
 # ------------------------------------------------------------------------------ eq. (4)
 @dataclass
 class AdmittanceParams:
@@ -419,16 +451,26 @@ class AdmittanceParams:
     demonstrations contain (the abrupt stop) and not to the few-tick dips that a new
     person's ordinary lift produces:
 
-    * *engage* after ``guard_engage_s`` of consecutive ticks with ``l < guard_threshold``
-      (a single noisy sample never trips it);
+    * *engage* on accumulated evidence (``guard_engage_nats > 0``, the default of the
+      scenario): a one-sided CUSUM of the log-likelihood deficit,
+      ``S <- max(0, S + guard_threshold - l)``, engages once ``S >= guard_engage_nats``.
+      ``guard_engage_nats`` is calibrated like the threshold, on held-out demonstration
+      replays (:func:`cusum_engage_level`: the largest ``S`` any held-out lift reaches), so
+      a lift like the demonstrated ones by a person the model never saw does not engage
+      it, a few samples slightly below the threshold never trip it, and a departure of
+      hundreds of nats per tick (the abrupt stop) engages within one or two ticks instead
+      of after a fixed dwell -- during a fixed dwell the learned law keeps accelerating up
+      against the brake, raising force and jerk. With ``guard_engage_nats = 0`` the
+      older rule is used: engage after ``guard_engage_s`` of consecutive ticks with
+      ``l < guard_threshold``;
     * *release* after ``guard_release_s`` of consecutive ticks with
       ``l > guard_threshold + guard_release_nats`` (the state must be well back inside
       the data, for a while, before the learned behaviour is trusted again);
     * the blend factor ``alpha`` (1 = learned, 0 = passive follower) follows the latch
       through a first-order filter of time constant ``guard_tau`` (a smooth hand-over, not
-      a switch) and is snapped to exactly 1 once it is within ``1e-3`` of it after a
-      release, so a trial in which the guard never engages is bit-identical to the
-      unguarded controller.
+      a switch; it changes by at most ``dt / guard_tau`` per tick) and is snapped to
+      exactly 1 once it is within ``1e-3`` of it after a release, so a trial in which the
+      guard never engages is bit-identical to the unguarded controller.
 
     Attributes:
         kp: Position gain ``kappa^p`` (1/s^2).
@@ -439,7 +481,11 @@ class AdmittanceParams:
         guard: Enable the out-of-distribution guard.
         guard_threshold: ``log p(xi)`` below which a tick counts as out of distribution
             (nats; see :func:`guard_threshold`).
-        guard_engage_s: Sustained time below the threshold that engages the guard (s).
+        guard_engage_nats: CUSUM level of the accumulated deficit ``sum(threshold - l)``
+            that engages the guard (nats; see :func:`cusum_engage_level`); ``0`` selects
+            the consecutive-time rule ``guard_engage_s``.
+        guard_engage_s: Sustained time below the threshold that engages the guard when
+            ``guard_engage_nats = 0`` (s).
         guard_release_nats: Level hysteresis of the release (nats above the threshold).
         guard_release_s: Sustained time above the release level that releases it (s).
         guard_tau: Time constant of the blend factor's first-order filter (s).
@@ -466,6 +512,7 @@ class AdmittanceParams:
     max_speed: float = 0.6
     guard: bool = False
     guard_threshold: float = -np.inf
+    guard_engage_nats: float = 0.0
     guard_engage_s: float = 0.1
     guard_release_nats: float = 5.0
     guard_release_s: float = 0.5
@@ -477,7 +524,8 @@ class AdmittanceParams:
     fault_hold_ticks: int = 40
 
     def __post_init__(self):
-        for name in ("kp", "kv", "dt", "max_accel", "max_speed", "guard_engage_s",
+        for name in ("kp", "kv", "dt", "max_accel", "max_speed", "guard_engage_nats",
+                     "guard_engage_s",
                      "guard_release_nats", "guard_release_s", "guard_tau", "guard_damping",
                      "guard_quiet_force", "guard_quiet_speed"):
             v = getattr(self, name)
@@ -505,7 +553,9 @@ class AdmittanceLaw:
     State layout (:attr:`STATE`): ``xd_star`` (reference velocity), ``fault`` (1 while the
     last sample was bad), ``p_leader``, ``log_likelihood``, ``guard_alpha`` (1 = learned
     behaviour, 0 = passive follower), ``xd_hat``, ``x_hat``, ``bad_ticks``, ``guard_on``
-    (the latch), ``guard_count`` (consecutive ticks towards the next latch change),
+    (the latch), ``guard_count`` (while released: the CUSUM statistic ``S`` in nats, or
+    the consecutive ticks below the threshold with ``guard_engage_nats = 0``; while engaged:
+    the consecutive ticks towards the release),
     ``xdd_star`` (the last commanded acceleration), then,
     for the HMM-weighted variant, the ``K`` forward variables.
 
@@ -567,9 +617,14 @@ class AdmittanceLaw:
     def _guard(self, s: np.ndarray, ll: float, xd: float, f: float) -> None:
         """Latch with level/time hysteresis, then the smooth blend factor (in place)."""
         p = self.params
-        if s[8] < 0.5:  # learned behaviour: count the sustained drop
-            s[9] = s[9] + 1.0 if ll < p.guard_threshold else 0.0
-            if s[9] >= self._engage:
+        if s[8] < 0.5:  # learned behaviour: accumulate the evidence of a departure
+            if p.guard_engage_nats > 0.0:
+                s[9] = max(0.0, s[9] + (p.guard_threshold - ll))
+                engage = s[9] >= p.guard_engage_nats
+            else:
+                s[9] = s[9] + 1.0 if ll < p.guard_threshold else 0.0
+                engage = s[9] >= self._engage
+            if engage:
                 s[8], s[9] = 1.0, 0.0
         else:  # passive: count the sustained recovery
             back = ll > p.guard_threshold + p.guard_release_nats or (
