@@ -3,7 +3,8 @@
 The scene and the experiment, read top to bottom:
 
 * **plant**: MultibodyPlant (SAP, 1 ms, point contact) with the 6-DOF arm ``arm6`` holding
-  the ``container`` (a 0.2 m box with a 5 cm hole in its +x/+y floor corner) on top of its
+  the ``container`` (a 0.2 m box with a 5 cm hole in its floor against the middle of the +y
+  wall, away from the corners) on top of its
   upward-pointing flange (welded, 4 cm F/T standoff); a free ``ball`` (r = 18 mm, 50 g)
   rolls inside. The arm follows joint-velocity commands: ``q_ref`` is integrated from the
   command and fed to the plant's joint PD (desired state ``[q_ref, omega]``) with gravity
@@ -13,9 +14,11 @@ The scene and the experiment, read top to bottom:
   current orientation, leaving the ball's effect) -> ``ButterworthLowPass`` (scipy design,
   stepwise, state in Drake discrete state).
 * **teacher**: ``HapticTeacher`` sees the ball and feels the compensated wrench; it brings
-  the ball to the nearer wall adjacent to the hole and rolls it along that wall into the
-  hole, commanding joint velocities (mostly wrist joints). 3 demonstrations from each of
-  10 initial positions along the box edges (paper §V), sampled at the 100 Hz control rate.
+  the ball to the wall adjacent to the hole (+y) and rolls it along that wall into the
+  hole -- towards +x from one side of the hole, towards -x from the other: the task's two
+  solution branches -- commanding joint velocities (mostly wrist joints). 3 demonstrations
+  from each of 10 initial positions along the box edges (paper §V), sampled at the 100 Hz
+  control rate.
 * **learning**: mutual information ranks the six wrench channels against the joint
   velocities and keeps two; an ergodic 4-state full-covariance Gaussian HMM is fitted by
   Baum-Welch on ``d = (T_sel, omega_1..6)`` (also 3 states on the positions {1..4}, the
@@ -43,16 +46,19 @@ QUICK_TRIALS = 2
 #: Arm posture with the flange pointing up, holding the box level on top of it (rad).
 ARM6_POSTURE = (0.0, -1.5708, 1.5708, -1.5708, 1.5708, 0.0)
 #: The paper's 10 initial positions along the box edges (ball centre, container frame, m).
-#: The hole is the +x/+y corner; 1-4 lie on the -y wall, 5-7 on the -x wall, 8 on the +x
-#: wall, 9 on the +y wall and 10 in the -x/+y corner.
+#: The hole is against the middle of the +y wall (x in [-0.025, 0.025]). 1-4 lie on the
+#: opposite (-y) wall, 5-7 on the -x wall, 8 on the +x wall, 9 on the +y wall right of the
+#: hole and 10 in the -x/+y corner. None is in line with the hole (|x| >= 0.045), so every
+#: demonstration rolls along the +y wall: 1, 2, 5, 6, 7 and 10 towards +x, 3, 4, 8 and 9
+#: towards -x.
 INITIAL_POSITIONS = (
-    (-0.075, -0.075), (-0.025, -0.075), (0.025, -0.075), (0.075, -0.075),
+    (-0.075, -0.075), (-0.045, -0.075), (0.045, -0.075), (0.075, -0.075),
     (-0.075, -0.030), (-0.075, 0.010), (-0.075, 0.045), (0.075, -0.030),
-    (-0.030, 0.075), (-0.075, 0.075),
+    (0.060, 0.075), (-0.075, 0.075),
 )
 #: Box mass and centre of mass in the sensor (mount) frame, as the controller knows them.
 BOX_MASS = 0.5
-BOX_COM = (-0.002064978, -0.002064978, 0.020110132)
+BOX_COM = (0.0, -0.002064978, 0.020110132)
 STANDOFF = 0.04
 
 # Paper's numbers for report.md (qualitative where the paper gives no number).
@@ -78,6 +84,9 @@ class Config:
         positions: Ids (1-based) of :data:`INITIAL_POSITIONS` demonstrated.
         demos_per_position: Demonstrations per initial position.
         position_jitter_m: Uniform jitter of a demonstration's ball placement.
+        settle_s: The ball is released onto the floor at ``t = 0``; the F/T stream, and
+            with it the teacher or policy, starts once it has settled, at ``settle_s``.
+            All times of an episode (logs, time to empty, limits) count from then.
         demo_time_limit_s: Longest demonstration.
         done_hold_s: Recording kept after the ball has left (the "no motion" state).
         n_features: Wrench channels kept by mutual information.
@@ -98,6 +107,7 @@ class Config:
     positions: tuple[int, ...] = tuple(range(1, 11))
     demos_per_position: int = 3
     position_jitter_m: float = 0.004
+    settle_s: float = 0.2
     demo_time_limit_s: float = 10.0
     done_hold_s: float = 0.3
     n_features: int = 2
@@ -204,7 +214,7 @@ def build_diagram(config: Config, *, driver: str, rng: np.random.Generator, mode
     sensor = builder.AddNamedSystem("ft_sensor", C.ForceTorqueSensor(
         plant, weld, arm, h, rng, noise_torque=config.noise_torque,
         noise_force=config.noise_force, vibration_gain=config.vibration_gain,
-        dropout_prob=dropout_prob))
+        dropout_prob=dropout_prob, start_s=config.settle_s))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
     builder.Connect(arm_state, sensor.get_input_port(1))
     comp = builder.AddNamedSystem("mass_compensation", C.MassCompensation(
@@ -216,9 +226,10 @@ def build_diagram(config: Config, *, driver: str, rng: np.random.Generator, mode
     builder.Connect(comp.get_output_port(), lowpass.get_input_port(0))
 
     if driver == "teacher":
+        hole_xy = plant.GetFrameByName("hole", box).GetFixedPoseInBodyFrame().translation()[:2]
         ctrl = builder.AddNamedSystem("teacher", C.HapticTeacher(
             plant, arm, mount, ball, teacher_params or C.TeacherParams(),
-            config.control_period_s, rng))
+            config.control_period_s, rng, hole_xy=hole_xy))
         builder.Connect(plant.get_state_output_port(), ctrl.get_input_port(0))
         builder.Connect(lowpass.get_output_port(0), ctrl.get_input_port(1))
         cmd_port = ctrl.get_output_port(0)
@@ -263,11 +274,16 @@ def ball_in_box(plant, plant_ctx, mount, ball) -> np.ndarray:
 def exited_through_hole(p_exit, max_z: float) -> bool:
     """Whether a ball first seen 2 cm below the floor at ``p_exit`` left through the hole.
 
-    It must be under the hole corner (a little slack for the box moving while it falls) and
-    must never have risen to the wall top (a ball thrown over a wall is a spill).
+    It must be under the hole (3 cm of slack on its open sides and 1.5 cm beyond the wall,
+    for the box moving while it falls) and must never have risen to the wall top (a ball
+    thrown over a wall is a spill).
     """
+    from lfd_drake.systems.container import HOLE_SIDE, HOLE_XY, INNER_HALF
+
     x, y = float(p_exit[0]), float(p_exit[1])
-    return 0.02 < x < 0.115 and 0.02 < y < 0.115 and max_z < 0.06
+    half = HOLE_SIDE / 2
+    return (abs(x - HOLE_XY[0]) < half + 0.03 and HOLE_XY[1] - half - 0.03 < y
+            < INNER_HALF + 0.015 and max_z < 0.06)
 
 
 def simulate(config: Config, *, driver: str, start_xy, seed: int, models=None,
@@ -298,7 +314,8 @@ def simulate(config: Config, *, driver: str, start_xy, seed: int, models=None,
     simulator.Initialize()
     if recording is not None:
         recording.start()
-    limit = config.time_limit_s if time_limit_s is None else float(time_limit_s)
+    t0 = config.settle_s  # the task (and the F/T stream) starts once the ball rests
+    limit = t0 + (config.time_limit_s if time_limit_s is None else float(time_limit_s))
     chunk = 0.02
     t_exit = None
     spilled = False
@@ -312,25 +329,27 @@ def simulate(config: Config, *, driver: str, start_xy, seed: int, models=None,
         if t_exit is None:
             max_z = max(max_z, float(p[2]))
             if p[2] < -0.02:
-                t_exit = t
+                t_exit = t - t0
                 spilled = not exited_through_hole(p, max_z)
                 if hold_after_s <= 0:
                     break
                 limit = min(limit, t + hold_after_s)
     wall = time.perf_counter() - start
     logs = {k: v.FindLog(ctx) for k, v in h["logs"].items()}
-    tt = logs["wrench"].sample_times()
+    tt = logs["wrench"].sample_times() - t0
     aux = logs["aux"].data().T
     n_drop = h["controller"].n_dropouts(
         h["controller"].GetMyContextFromRoot(ctx)) if driver != "teacher" else 0
     success = t_exit is not None and not spilled
     wrench = logs["wrench"].data().T
-    keep = ~np.isnan(wrench).any(axis=1)  # the sensor has no reading before the first step
+    # Rows from the task start on; a demonstration also drops rows without a reading (no
+    # sample yet, i.e. the first tick of the stream).
+    keep = tt > -1e-9
     if driver == "teacher":
-        tt, wrench, aux = tt[keep], wrench[keep], aux[keep]
-    omega = logs["omega"].data().T[keep] if driver == "teacher" else logs["omega"].data().T
-    q_arm = logs["arm"].data()[:6].T
-    q_arm = q_arm[keep] if driver == "teacher" else q_arm
+        keep &= ~np.isnan(wrench).any(axis=1)
+    tt, wrench, aux = tt[keep], wrench[keep], aux[keep]
+    omega = logs["omega"].data().T[keep]
+    q_arm = logs["arm"].data()[:6].T[keep]
     return Demo(
         position_id=-1, t=tt, wrench=wrench, omega=omega, q=q_arm,
         phase=aux[:, 0] if driver == "teacher" else np.full(len(tt), -1.0),
@@ -447,13 +466,19 @@ def _closed_loop(config: Config, models, driver: str, xy, seed: int) -> dict:
 
 
 def random_position(config: Config, index: int) -> np.ndarray:
-    """Random initial position ``index`` (uniform on the floor, away from the hole)."""
+    """Random initial position ``index`` (uniform on the floor, away from the hole).
+
+    Rejected: starts within 2 cm of the hole's span, i.e. ``|x - x_hole| < 0.045`` and
+    ``y > 0.03`` for the hole against the +y wall.
+    """
     from lfd_drake.learning.random import make_rng
+    from lfd_drake.systems.container import HOLE_SIDE, HOLE_XY
 
     rng = make_rng(config.random_seed, index)
+    half = HOLE_SIDE / 2
     while True:
         xy = rng.uniform(-0.075, 0.075, 2)
-        if not (xy[0] > 0.03 and xy[1] > 0.03):
+        if not (abs(xy[0] - HOLE_XY[0]) < half + 0.02 and xy[1] > HOLE_XY[1] - half - 0.02):
             return xy
 
 
@@ -566,9 +591,28 @@ def figure_hmm(models, gmra, demos, path: Path, title: str):
 
 
 def multivalued_analysis(models) -> dict:
-    """The state pair most overlapping in input space, with its output separation."""
-    from lfd_drake.learning.container import bhattacharyya_coefficient
+    """The state pair most overlapping in input space, with its output separation.
 
+    Also how multi-valued the demonstrations are: the fraction of the joint-velocity
+    variance left unexplained by the selected torques alone (nearest neighbours from other
+    demonstrations), and by the torques plus the teacher's phase (the context an HMM state
+    can carry).
+    """
+    from lfd_drake.learning.container import (
+        bhattacharyya_coefficient,
+        cross_demo_unexplained_variance,
+    )
+
+    X = np.concatenate([d.wrench[:, models.selected] for d in models.demos])
+    Y = np.concatenate([d.omega for d in models.demos])
+    P = np.concatenate([d.phase for d in models.demos])
+    groups = np.concatenate([np.full(len(d.t), i) for i, d in enumerate(models.demos)])
+    unexplained = {
+        "torques": cross_demo_unexplained_variance(X, Y, groups),
+        # phase as a column far larger than any torque distance: neighbours share a phase
+        "torques_and_phase": cross_demo_unexplained_variance(
+            np.column_stack([X / X.std(axis=0), 100.0 * P]), Y, groups),
+    }
     g = models.gmra
     d_in = len(models.selected)
     best = None
@@ -581,6 +625,7 @@ def multivalued_analysis(models) -> dict:
             if best is None or score > best["score"]:
                 best = {"states": [i, j], "input_overlap_bc": bc,
                         "output_mean_distance_rad_s": sep, "score": score}
+    best["unexplained_output_variance"] = unexplained
     return best
 
 
@@ -866,7 +911,11 @@ Selected: **{', '.join(m['selected_features'])}** (paper: {PAPER['selected_featu
 {mv['states']} (Bhattacharyya coefficient {mv['input_overlap_bc']:.2f}, output means
 {mv['output_mean_distance_rad_s']:.3f} rad/s apart); mean weight entropy along a
 demonstration: α {mv.get('mean_entropy_alpha', float('nan')):.3f} vs GMR
-{mv.get('mean_entropy_gmr', float('nan')):.3f} nats.
+{mv.get('mean_entropy_gmr', float('nan')):.3f} nats. Joint-velocity variance left
+unexplained by the torques alone (nearest neighbours from other demonstrations):
+{mv['unexplained_output_variance']['torques']:.3f}; by the torques and the teacher's phase:
+{mv['unexplained_output_variance']['torques_and_phase']:.3f} (near 0: single-valued, GMR
+suffices; the difference is what temporal context can add).
 
 ## Leave-one-out (one demonstration per position held out)
 

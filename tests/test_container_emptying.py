@@ -8,6 +8,7 @@ from scipy import signal
 
 from lfd_drake.learning.container import (
     bhattacharyya_coefficient,
+    cross_demo_unexplained_variance,
     demo_split,
     design_lowpass,
     fit_gmra_policy,
@@ -117,6 +118,25 @@ def test_metrics_against_known_values():
     assert test == [4, 5] and train == [0, 1, 2, 3]
     with pytest.raises(ValueError, match="leave-one-out"):
         demo_split([1, 2, 2])
+
+
+def test_unexplained_variance_separates_single_and_multi_valued_relations():
+    rng = np.random.default_rng(7)
+    x = rng.uniform(-1, 1, (400, 1))
+    groups = np.repeat(np.arange(4), 100)
+    # Single-valued: y = sin(3x) in every group -> almost all variance explained.
+    assert cross_demo_unexplained_variance(x, np.sin(3 * x), groups) < 0.01
+    # Multi-valued: groups 0, 1 do +sin, groups 2, 3 do -sin for the same inputs.
+    sign = np.where(groups < 2, 1.0, -1.0)[:, None]
+    y = sign * np.sin(3 * x)
+    assert cross_demo_unexplained_variance(x, y, groups) > 0.9
+    # ... and the context (which branch) explains it.
+    assert cross_demo_unexplained_variance(np.column_stack([x, 100 * sign]), y, groups) < 0.01
+    # Independent noise: unexplained ~ 1 + 1/k.
+    assert cross_demo_unexplained_variance(x, rng.standard_normal((400, 2)), groups, k=10) \
+        == pytest.approx(1.1, abs=0.15)
+    with pytest.raises(ValueError, match="two groups"):
+        cross_demo_unexplained_variance(x, y, np.zeros(400))
 
 
 def test_fit_gmra_policy_maps_back_to_physical_units():
@@ -405,9 +425,86 @@ def test_teacher_demonstrations_empty_the_box_with_wrist_joints(small_models):
     assert all(d.time_to_empty_s < 4.0 for d in demos)
 
 
-def test_mutual_information_selects_the_two_locating_torques(small_models):
-    assert sorted(small_models.selected.tolist()) == [0, 1]  # Tx, Ty
-    assert np.all(small_models.mi_scores[:2] > small_models.mi_scores[2:].max())
+def test_demonstrations_start_from_the_resting_ball(small_models):
+    """The first sample is the settled ball's torque (not a default state or a start jerk)."""
+    m_g = 0.05 * G
+    for d in small_models.demos:
+        x, y = d.extra["start_xy"]
+        np.testing.assert_allclose(d.wrench[0, :2], [y * m_g, -x * m_g], atol=6e-3)
+        assert abs(d.t[0]) < 0.011  # times count from the task start
+    # The HMM starts in a moving state (the approach to the wall), not in the ball-gone
+    # state (T ~ 0, omega ~ 0) that ends every demonstration.
+    g = small_models.gmra
+    d_in = len(small_models.selected)
+    first = int(np.argmax(g.startprob))
+    assert g.startprob[first] > 0.9
+    assert np.linalg.norm(g.means[first, d_in:]) > 0.1
+    done = int(np.argmin(np.linalg.norm(g.means[:, :], axis=1)))
+    assert done != first and np.linalg.norm(g.means[done, d_in:]) < 0.01
+    assert g.transmat[done, done] > 0.99  # nothing follows the ball leaving
+
+
+def test_teacher_rolls_along_the_hole_wall_from_either_side(small_models):
+    """Positions 1, 5 (x < 0) roll towards +x along the +y wall, 3, 8 (x > 0) towards -x."""
+    from lfd_drake.systems.container import PHASE_ALONG_WALL
+
+    m_g = 0.05 * G
+    for d in small_models.demos:
+        along = d.phase == PHASE_ALONG_WALL
+        assert along.sum() > 10
+        x_side = -1.0 if d.position_id in (1, 5) else 1.0
+        # On the +y wall: Tx = y m g with y = 0.1 - r; Ty = -x m g reads the side.
+        assert np.median(d.wrench[along, 0]) == pytest.approx(0.082 * m_g, abs=0.01)
+        assert np.sign(np.median(d.wrench[along, 1])) == -x_side
+        # The ball leaves through the hole still rolling the way it was rolled.
+        assert np.sign(d.extra["final_ball_xyz"][0]) == -x_side
+
+
+def test_hole_wall_and_target_tilts():
+    from lfd_drake.systems.container import (
+        HOLE_XY,
+        PHASE_ALONG_WALL,
+        PHASE_TO_WALL,
+        HapticTeacher,
+        TeacherParams,
+        hole_wall,
+    )
+
+    assert hole_wall(HOLE_XY) == (1, 1.0)
+    assert hole_wall((-0.075, 0.01)) == (0, -1.0)
+    teacher = type("T", (), {})()  # target_tilt only needs the wall and the parameters
+    teacher._axis, teacher._sign = hole_wall(HOLE_XY)
+    teacher._p = TeacherParams(tilt_wall=0.15, tilt_along=0.12)
+    tilt = HapticTeacher.target_tilt
+    assert tilt(teacher, PHASE_TO_WALL, 1.0) == pytest.approx((-0.15, 0.0))  # +y side down
+    assert tilt(teacher, PHASE_ALONG_WALL, 1.0) == pytest.approx((-0.15, 0.12))  # and +x
+    assert tilt(teacher, PHASE_ALONG_WALL, -1.0) == pytest.approx((-0.15, -0.12))
+
+
+def test_exit_and_random_starts_respect_the_hole():
+    assert ce.exited_through_hole([0.0, 0.075, -0.03], max_z=0.03)
+    assert ce.exited_through_hole([0.04, 0.09, -0.03], max_z=0.03)   # slack: box moving
+    assert not ce.exited_through_hole([0.09, -0.05, -0.03], max_z=0.03)  # over the +x wall
+    assert not ce.exited_through_hole([0.0, 0.075, -0.03], max_z=0.07)   # thrown out
+    cfg = ce.Config()
+    xy = np.array([ce.random_position(cfg, i) for i in range(200)])
+    assert np.all(np.abs(xy) <= 0.075)
+    assert not np.any((np.abs(xy[:, 0]) < 0.045) & (xy[:, 1] > 0.03))
+    assert (xy[:, 0] < 0).sum() > 60 and (xy[:, 0] > 0).sum() > 60  # both sides of the hole
+    for x, _ in ce.INITIAL_POSITIONS:
+        assert abs(x) >= 0.045  # no trained start is in line with the hole
+
+
+def test_mutual_information_ranks_the_locating_torques_over_the_forces(small_models):
+    """Ty (which side of the hole the ball is on) ranks first; Tx beats every force.
+
+    On this small set (4 positions) Tz -- the wall's reaction on the ball times its lever
+    along the wall, which also reads the ball's x -- ties with Tx (both ~6.2 nats); the
+    full 10-position set selects Tx, Ty (see README).
+    """
+    mi = small_models.mi_scores
+    assert small_models.selected[0] == 1 and int(np.argmax(mi)) == 1
+    assert mi[0] > mi[3:].max() and mi[1] > mi[3:].max()
 
 
 def test_learned_hmm_is_ergodic_and_leave_one_out_is_sane(small_config, small_models):

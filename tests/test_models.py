@@ -266,9 +266,18 @@ def test_container_hole_size():
     plant, c, b = _container_geometry()
     context = plant.CreateDefaultContext()
     hole = plant.GetFrameByName("hole", c).CalcPoseInBodyFrame(context).translation()
-    # Hole centre in the +x/+y corner, half a hole side from both walls.
-    edge = gen.CONTAINER_INNER / 2 - gen.CONTAINER_HOLE / 2
-    np.testing.assert_allclose(hole[:2], [edge, edge], atol=1e-12)
+    # Hole against the +y wall (its far edge is the wall), away from both corners: a ball
+    # rolling along the wall fits between the hole and either corner.
+    s, h = gen.CONTAINER_INNER / 2, gen.CONTAINER_HOLE
+    np.testing.assert_allclose(hole[:2], [gen.CONTAINER_HOLE_X, s - h / 2], atol=1e-12)
+    assert abs(hole[0]) + h / 2 < s - 2 * ball_r
+    # The three floor plates (the first collision boxes) cover the floor except the hole.
+    floor_area = 0.0
+    for shape in gen.container_sdf().split("<collision ")[1:4]:
+        size = shape.split("<size>")[1].split("</size>")[0].split()
+        assert float(size[2]) == pytest.approx(gen.CONTAINER_T)
+        floor_area += float(size[0]) * float(size[1])
+    assert floor_area == pytest.approx((2 * s) ** 2 - h * h, rel=1e-9)
     assert plant.GetBodyByName("ball", b).default_mass() == pytest.approx(0.05)
     assert plant.GetBodyByName("container", c).default_mass() == pytest.approx(0.5)
 
@@ -291,9 +300,17 @@ def _drop_ball(xy, duration=0.6):
 def test_ball_falls_through_hole():
     from lfd_drake.systems import _model_gen as gen
 
-    c = gen.CONTAINER_INNER / 2 - gen.CONTAINER_HOLE / 2
-    p, z_mount = _drop_ball((c, c))
+    y = gen.CONTAINER_INNER / 2 - gen.CONTAINER_HOLE / 2
+    p, z_mount = _drop_ball((gen.CONTAINER_HOLE_X, y))
     assert p[2] < z_mount - 0.05
+
+
+def test_ball_stays_on_the_hole_wall_beside_the_hole():
+    from lfd_drake.systems import _model_gen as gen
+
+    x = gen.CONTAINER_HOLE_X + gen.CONTAINER_HOLE / 2 + 0.025  # 7 mm clear of the hole edge
+    p, z_mount = _drop_ball((x, gen.CONTAINER_INNER / 2 - 0.02))
+    assert p[2] == pytest.approx(z_mount + 0.005 + 0.018, abs=2e-3)
 
 
 def test_ball_stays_on_floor_away_from_hole():

@@ -14,8 +14,10 @@
 * **Policy fitting** -- :func:`fit_gmra_policy` fits the ergodic Gaussian HMM on
   ``d = (T_selected, omega)`` (standardised for the fit, mapped back exactly) and returns a
   :class:`lfd_drake.learning.hmm.GMRa` in physical units.
-* **Metrics** -- :func:`velocity_mse`, :func:`rms_acceleration` (smoothness), and
-  :func:`bhattacharyya_coefficient` (overlap of two states in input space).
+* **Metrics** -- :func:`velocity_mse`, :func:`rms_acceleration` (smoothness),
+  :func:`bhattacharyya_coefficient` (overlap of two states in input space) and
+  :func:`cross_demo_unexplained_variance` (how far the outputs are a function of the
+  inputs, i.e. how multi-valued the demonstrated input-output relation is).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from lfd_drake.learning.hmm import GMRa, fit_gaussian_hmm
 __all__ = [
     "WRENCH_CHANNELS",
     "bhattacharyya_coefficient",
+    "cross_demo_unexplained_variance",
     "demo_split",
     "design_lowpass",
     "fit_gmra_policy",
@@ -302,3 +305,39 @@ def demo_split(position_ids: Sequence[int], holdout_rank: int = -1) -> tuple[lis
         test.append(rows[holdout_rank])
     train = [i for i in range(len(ids)) if i not in set(test)]
     return train, test
+
+
+def cross_demo_unexplained_variance(X, Y, groups, k: int = 10) -> float:
+    """Fraction of the variance of ``Y`` that the inputs ``X`` leave unexplained.
+
+    Every sample's output is predicted as the mean output of its ``k`` nearest neighbours
+    in standardised ``X`` taken from *other* groups (demonstrations), so a demonstration
+    never explains itself; the result is ``sum |y - y_hat|^2 / sum |y - mean(y)|^2``. Near
+    0: the output is a single-valued function of the input (memoryless regression such as
+    GMR suffices); near 1 or above: the same input comes with different outputs (a
+    multi-valued relation that only context, e.g. the HMM's forward variable, can resolve).
+    Appending context columns to ``X`` measures how much of the rest the context explains.
+
+    Args:
+        X: Inputs (n, d).
+        Y: Outputs (n, m).
+        groups: Group label of every sample (n,); neighbours come from other groups.
+        k: Neighbours averaged.
+    """
+    from sklearn.neighbors import NearestNeighbors
+
+    X = np.asarray(X, dtype=float)
+    Y = np.asarray(Y, dtype=float).reshape(len(X), -1)
+    groups = np.asarray(groups).reshape(-1)
+    if len(groups) != len(X) or len(np.unique(groups)) < 2:
+        raise ValueError("need a group label per sample and at least two groups")
+    scale = X.std(axis=0)
+    Xs = (X - X.mean(axis=0)) / np.where(scale > 0, scale, 1.0)
+    n_query = min(len(X), k + int(np.bincount(np.unique(groups, return_inverse=True)[1]).max()))
+    with threadpool_limits(1):
+        _, idx = NearestNeighbors(n_neighbors=n_query).fit(Xs).kneighbors(Xs)
+    pred = np.empty_like(Y)
+    for i in range(len(X)):
+        j = idx[i][groups[idx[i]] != groups[i]][:k]
+        pred[i] = Y[j].mean(axis=0)
+    return float(np.sum((Y - pred) ** 2) / np.sum((Y - Y.mean(axis=0)) ** 2))

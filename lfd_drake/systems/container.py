@@ -42,6 +42,7 @@ __all__ = [
     "JointVelocityIntegrator",
     "MassCompensation",
     "TeacherParams",
+    "hole_wall",
 ]
 
 _G = 9.81
@@ -67,7 +68,8 @@ class ForceTorqueSensor(LeafSystem):
       adds ``x * vibration_gain`` (a fixed, seeded direction in wrench space) to the
       reading. It is a sensor-level model of the flexibility; the plant's box stays rigid.
     * no reading before the plant's first step (its reaction-force port is sampled and
-      reads zero until then): the output is all-NaN at ``t = 0``;
+      reads zero until then) nor before ``start_s``: the output is all-NaN until the
+      first sample after both (the initial state is all-NaN too);
     * dropouts: with probability ``dropout_prob`` per sample a dropout of
       ``dropout_len`` samples starts, during which the output is all-NaN.
 
@@ -91,13 +93,15 @@ class ForceTorqueSensor(LeafSystem):
             resonator state, split over the channels by a random unit direction scaled
             ``[0.01]*3 + [0.1]*3``).
         dropout_prob, dropout_len: Dropout model.
+        start_s: The reading stream starts at this time (s); before it the output is
+            all-NaN (e.g. while the ball, released at ``t = 0``, settles on the floor).
     """
 
     def __init__(self, plant, weld, arm, period: float, rng: np.random.Generator,
                  noise_torque: float = 2e-3, noise_force: float = 0.05,
                  vibration_hz: float = 18.0, vibration_zeta: float = 0.05,
                  vibration_gain: float = 0.02, dropout_prob: float = 0.0,
-                 dropout_len: int = 20):
+                 dropout_len: int = 20, start_s: float = 0.0):
         LeafSystem.__init__(self)
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period!r}")
@@ -116,11 +120,16 @@ class ForceTorqueSensor(LeafSystem):
         self._zeta = float(vibration_zeta)
         self._dropout_prob = float(dropout_prob)
         self._dropout_len = int(dropout_len)
+        self._start = float(start_s)
         self.DeclareAbstractInputPort("reaction_forces", Value[list[SpatialForce]]())
         self.DeclareVectorInputPort("arm_state", 2 * self._n_arm)
         # state: [wrench(6), vib x, vib xdot, previous v (n), dropout countdown, has_prev]
         self._n_state = 6 + 2 + self._n_arm + 2
-        self._state = self.DeclareDiscreteState(self._n_state)
+        # No reading before the first sample: the wrench starts all-NaN, not a zero wrench
+        # (a zero reading would pass compensation as minus the box's weight).
+        x0 = np.zeros(self._n_state)
+        x0[:6] = np.nan
+        self._state = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareVectorOutputPort(
             "wrench", 6, lambda c, o: o.SetFromVector(
@@ -142,8 +151,9 @@ class ForceTorqueSensor(LeafSystem):
         x = x + h * xd  # semi-implicit Euler (stable for w_n h << 2)
         reading = w + self._noise * self._rng.standard_normal(6) + x * self._vib_dir
         countdown = s[8 + n]  # samples of the current dropout still to come
-        if context.get_time() <= 0.0:
-            reading = np.full(6, np.nan)  # no plant step yet: the sampled reaction is empty
+        if context.get_time() <= 0.0 or context.get_time() < self._start - 1e-9:
+            # no plant step yet (the sampled reaction is empty), or not streaming yet
+            reading = np.full(6, np.nan)
         elif countdown > 0:
             countdown -= 1
             reading = np.full(6, np.nan)
@@ -227,6 +237,9 @@ class ButterworthLowPass(LeafSystem):
 
     Dropouts: a sample with NaN leaves the filter state unchanged (held), the output
     becomes NaN and ``dropout`` is 1; the next good sample continues from the held state.
+    Before the first good sample the output is NaN and ``dropout`` is 1 as well, so that
+    nothing downstream (a logged demonstration, a policy) takes the unset state for a
+    zero wrench.
 
     .. pydrake_system::
 
@@ -251,8 +264,12 @@ class ButterworthLowPass(LeafSystem):
         self._ns = self.sos.shape[0]
         nz = self._ns * 2 * self._size
         self._nz = nz
-        # [y (size), dropout, initialised, z (n_sections*2*size)]
-        self._state = self.DeclareDiscreteState(self._size + 2 + nz)
+        # [y (size), dropout, initialised, z (n_sections*2*size)]; until the first good
+        # sample the output is NaN with ``dropout`` = 1 (no reading yet, not a zero wrench).
+        x0 = np.zeros(self._size + 2 + nz)
+        x0[:self._size] = np.nan
+        x0[self._size] = 1.0
+        self._state = self.DeclareDiscreteState(x0)
         self.DeclareVectorInputPort("u", self._size)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareVectorOutputPort("y", self._size, self._calc_y,
@@ -384,25 +401,20 @@ class TeacherParams:
     """Per-demonstration parameters of :class:`HapticTeacher` (seeded draws).
 
     Attributes:
-        tilt_wall: Tilt towards the chosen wall (rad).
-        tilt_along: Tilt along the wall towards the hole (rad).
+        tilt_wall: Tilt towards the wall adjacent to the hole (rad).
+        tilt_along: Tilt along that wall towards the hole (rad).
         gain: Orientation P gain (1/s).
         max_rate: Largest box angular speed (rad/s).
-        wall_choice: ``"x"``, ``"y"`` or ``"nearest"`` (the nearer of the two walls
-            adjacent to the hole; ties go to ``"x"``).
         tremor: Standard deviation of the hand tremor on the commanded rate (rad/s),
             low-passed with time constant ``tremor_tau`` (s).
     """
 
     def __init__(self, tilt_wall=0.16, tilt_along=0.16, gain=2.5, max_rate=0.35,
-                 wall_choice="nearest", tremor=0.01, tremor_tau=0.1):
-        if wall_choice not in ("x", "y", "nearest"):
-            raise ValueError(f"wall_choice must be 'x', 'y' or 'nearest', got {wall_choice!r}")
+                 tremor=0.01, tremor_tau=0.1):
         self.tilt_wall = float(tilt_wall)
         self.tilt_along = float(tilt_along)
         self.gain = float(gain)
         self.max_rate = float(max_rate)
-        self.wall_choice = wall_choice
         self.tremor = float(tremor)
         self.tremor_tau = float(tremor_tau)
 
@@ -416,33 +428,60 @@ class TeacherParams:
 #: Teacher phases (output ``phase``).
 PHASE_TO_WALL, PHASE_ALONG_WALL, PHASE_DONE = 0, 1, 2
 
-#: Container geometry seen by the teacher (inner half-width, floor top, ball radius).
+#: Container geometry seen by the teacher (inner half-width, floor top, ball radius, hole
+#: side, hole centre in the container frame: against the middle of the +y wall).
 INNER_HALF = 0.1
 FLOOR_TOP = 0.005
 BALL_R = 0.018
+HOLE_SIDE = 0.05
+HOLE_XY = (0.0, 0.075)
+
+
+def hole_wall(hole_xy, inner_half: float = INNER_HALF) -> tuple[int, float]:
+    """The wall a hole is adjacent to: ``(axis, sign)`` of its outward normal.
+
+    The wall is the one nearest to the hole centre (axis 0: an x wall, 1: a y wall), e.g.
+    ``(1, +1.0)`` for a hole against the +y wall.
+    """
+    h = np.asarray(hole_xy, dtype=float).reshape(2)
+    gaps = inner_half - np.abs(h)
+    axis = int(np.argmin(gaps))
+    return axis, (1.0 if h[axis] >= 0 else -1.0)
 
 
 class HapticTeacher(LeafSystem):
     """A simulated haptic teleoperator who sees the ball and feels the compensated wrench.
 
-    Strategy (the paper's): bring the ball to a wall adjacent to the hole (the +x or +y
-    wall of the container; the nearer one, chosen at the start), then roll it along that
-    wall into the hole in the +x/+y corner. The teacher sets a target tilt of the box
-    relative to its initial level orientation ``R_WC0``:
+    Strategy (the paper's footnote 1): take the ball to the wall adjacent to the hole, then
+    roll it along this wall to the hole. The hole lies against one wall, away from the
+    corners, so a ball that reaches the wall on one side of the hole is rolled one way and
+    a ball on the other side the opposite way -- the task's two solution branches. The
+    teacher sets a target tilt of the box relative to its initial level orientation
+    ``R_WC0``:
 
-    * ``to wall +x``: pitch ``+tilt_wall`` about the box y axis (+x side down);
-    * ``along +x wall``: additionally roll ``-tilt_along`` about x (+y side down);
-    * (mirror for the +y wall); ``done`` once the ball has left the box: no motion.
+    * ``to wall``: tilt ``tilt_wall`` about the wall's in-plane axis so that the hole's
+      wall goes down (for the +y wall: roll ``-tilt_wall`` about x);
+    * ``along wall``: additionally tilt ``tilt_along`` so that the side of the wall towards
+      the hole goes down (for the +y wall: pitch ``+-tilt_along`` about y, towards the hole
+      from the ball's side). The direction is chosen from the seen ball position when the
+      phase starts and re-chosen whenever the ball is beyond the hole's span along the wall
+      (it rolled past the hole), so an overshoot is rolled back;
+    * ``done`` once the ball has left the box: no motion.
 
-    and turns the orientation error (angle-axis of ``R_target R_WC^T``, world frame) into a
-    box angular velocity ``gain * error`` clipped at ``max_rate``, plus a low-passed hand
-    tremor. The box rate becomes joint velocities by weighted damped least squares on the
-    box's spatial Jacobian: angular rows track the rate, linear rows (weight ``w_lin``)
-    keep the box centre in place, and the shoulder/elbow joints are penalised
-    (``joint_weights``) so that the wrist joints do most of the work.
+    Phase changes: to-wall -> along-wall once the ball is within 6 mm of the wall, back if
+    it leaves the wall by more than 2 cm. The orientation error (angle-axis of ``R_target
+    R_WC^T``, world frame) becomes a box angular velocity ``gain * error`` clipped at
+    ``max_rate``, plus a low-passed hand tremor. The box rate becomes joint velocities by
+    weighted damped least squares on the box's spatial Jacobian: angular rows track the
+    rate, linear rows (weight ``w_lin``) keep the box centre in place, and the
+    shoulder/elbow joints are penalised (``joint_weights``) so that the wrist joints do most
+    of the work.
 
     The felt wrench input is what the haptic handle reflects; the teacher's decisions use
-    the seen ball position (the robot never gets it).
+    the seen ball position (the robot never gets it). While the felt wrench is missing (NaN:
+    before the sensor's first reading, or a dropout) the teacher holds still, so the
+    demonstration starts from rest and the low-pass filter is initialised on an at-rest
+    reading rather than on the jerk of the first command.
 
     .. pydrake_system::
 
@@ -461,13 +500,17 @@ class HapticTeacher(LeafSystem):
         params: :class:`TeacherParams`.
         period: Control period (s).
         rng: Generator for the tremor.
+        hole_xy: Hole centre in the container frame (m), e.g. from the model's ``hole``
+            frame; its wall is found by :func:`hole_wall`.
+        hole_side: Side of the square hole (m).
         joint_weights: Penalty weights of the six joints in the least-squares solve.
         w_lin: Weight of the keep-in-place rows (per m/s vs rad/s).
         damping: Damping of the least-squares solve.
     """
 
     def __init__(self, plant, arm, container_frame, ball_body, params: TeacherParams,
-                 period: float, rng: np.random.Generator,
+                 period: float, rng: np.random.Generator, hole_xy=HOLE_XY,
+                 hole_side: float = HOLE_SIDE,
                  joint_weights=(3.0, 3.0, 3.0, 1.0, 1.0, 1.0), w_lin: float = 0.5,
                  damping: float = 0.02):
         LeafSystem.__init__(self)
@@ -485,8 +528,11 @@ class HapticTeacher(LeafSystem):
         self._Wq = np.diag(np.asarray(joint_weights, dtype=float))
         self._w_lin = float(w_lin)
         self._damping = float(damping)
+        self._hole = np.asarray(hole_xy, dtype=float).reshape(2)
+        self._hole_half = 0.5 * float(hole_side)
+        self._axis, self._sign = hole_wall(self._hole)
         self._R_WC0 = None
-        # state: [omega (n), phase, wall (0: x, 1: y, -1 unset), tremor (3)]
+        # state: [omega (n), phase, along direction (+-1, 0 unset), tremor (3)]
         self._state = self.DeclareDiscreteState(self._n + 5)
         self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
         self.DeclareVectorInputPort("felt_wrench", 6)
@@ -498,9 +544,7 @@ class HapticTeacher(LeafSystem):
         self.DeclareInitializationDiscreteUpdateEvent(self._init)
 
     def _init(self, context, discrete_state):
-        s = np.zeros(self._n + 5)
-        s[self._n + 1] = -1.0
-        discrete_state.get_mutable_vector(self._state).SetFromVector(s)
+        discrete_state.get_mutable_vector(self._state).SetFromVector(np.zeros(self._n + 5))
         return EventStatus.Succeeded()
 
     def ball_in_box(self, x) -> np.ndarray:
@@ -509,6 +553,16 @@ class HapticTeacher(LeafSystem):
         X_WC = self._frame.CalcPoseInWorld(self._ctx)
         p_WB = self._plant.EvalBodyPoseInWorld(self._ctx, self._ball).translation()
         return X_WC.inverse() @ p_WB
+
+    def target_tilt(self, phase: int, direction: float) -> tuple[float, float]:
+        """``(roll, pitch)`` of the target box orientation relative to ``R_WC0``."""
+        prm = self._p
+        down = np.zeros(2)  # in-plane direction the box floor should slope down towards
+        down[self._axis] = self._sign * prm.tilt_wall
+        if phase == PHASE_ALONG_WALL:
+            down[1 - self._axis] = direction * prm.tilt_along
+        # pitch > 0 sends the ball to +x, roll < 0 to +y
+        return -down[1], down[0]
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value().copy()
@@ -522,26 +576,22 @@ class HapticTeacher(LeafSystem):
         wall_pos = INNER_HALF - BALL_R
         out = p[2] < FLOOR_TOP - 0.5 * BALL_R or np.max(np.abs(p[:2])) > INNER_HALF + 0.01
         phase = int(s[n])
-        if s[n + 1] < 0:  # choose the wall once
-            if prm.wall_choice == "nearest":
-                s[n + 1] = 0.0 if (wall_pos - p[0]) <= (wall_pos - p[1]) else 1.0
-            else:
-                s[n + 1] = 0.0 if prm.wall_choice == "x" else 1.0
-        wall = int(s[n + 1])
-        coord = p[0] if wall == 0 else p[1]
+        coord = self._sign * p[self._axis]        # towards the hole's wall
+        rel = self._hole[1 - self._axis] - p[1 - self._axis]  # along it, to the hole
         if out:
             phase = PHASE_DONE
         elif phase == PHASE_TO_WALL and coord > wall_pos - 0.006:
             phase = PHASE_ALONG_WALL
+            s[n + 1] = 1.0 if rel >= 0 else -1.0
         elif phase == PHASE_ALONG_WALL and coord < wall_pos - 0.02:
             phase = PHASE_TO_WALL
-        if phase == PHASE_DONE:
-            omega = np.zeros(n)
+        if phase == PHASE_ALONG_WALL and abs(rel) > self._hole_half:
+            s[n + 1] = 1.0 if rel > 0 else -1.0  # beyond the hole's span: roll towards it
+        felt = self.get_input_port(1).Eval(context)
+        if phase == PHASE_DONE or not np.all(np.isfinite(felt)):
+            omega = np.zeros(n)  # done, or no haptic feedback yet / dropped: hold still
         else:
-            tw = prm.tilt_wall
-            ta = prm.tilt_along if phase == PHASE_ALONG_WALL else 0.0
-            # pitch > 0 sends the ball to +x, roll < 0 to +y
-            roll, pitch = (-ta, tw) if wall == 0 else (-tw, ta)
+            roll, pitch = self.target_tilt(phase, s[n + 1])
             R_target = self._R_WC0 @ RotationMatrix.MakeXRotation(roll) @ \
                 RotationMatrix.MakeYRotation(pitch)
             err = (R_target @ X_WC.rotation().inverse()).ToAngleAxis()
@@ -627,7 +677,8 @@ class _WrenchPolicyBase(LeafSystem):
             # Dropout: hold alpha, flag, hold the last command for max_hold ticks, then stop.
             s[ist + 1] += 1
             s[ist + 2] = 1.0
-            s[ist + 3] += 1
+            if s[ist] > 0:  # count dropouts only once the stream has started
+                s[ist + 3] += 1
             if s[ist + 1] > self._max_hold:
                 s[iy:ist] = 0.0
         else:
@@ -655,7 +706,7 @@ class _WrenchPolicyBase(LeafSystem):
             self._isteps + 2]])
 
     def n_dropouts(self, context) -> int:
-        """Number of ticks without a usable wrench so far."""
+        """Number of ticks without a usable wrench since the first usable one."""
         return int(context.get_discrete_state(self._state).get_value()[self._isteps + 3])
 
 
