@@ -22,9 +22,11 @@ top to bottom:
   :class:`~lfd_drake.systems.baggage.PaHMMRecognizer`; baselines HRIHMM (joints only) and
   HOHMM (joints and object distances in one Gaussian HMM) learned from the same segments.
 * **metric** (``evaluate``, Sec. IV.E): per-tick predictions over every individual
-  cooperative behaviour of 5 participants x 3 locations, as confusion matrices (row =
-  predicted, column = actual) for PaHMM, HOHMM and HRIHMM on the same recordings; sweeps of
-  gamma, the window F and the tracking-noise level.
+  cooperative behaviour of 5 participants x 3 locations, on the ticks where the user has
+  left the rest pose (:func:`user_moving`), as confusion matrices (row = predicted, column =
+  actual) for PaHMM, HOHMM and HRIHMM on the same recordings; the same over all ticks of
+  the scripted intervals and with one vote per behaviour instance; sweeps of gamma, the
+  window F and the tracking-noise level.
 """
 
 from __future__ import annotations
@@ -66,6 +68,9 @@ class Config:
         gamma: Object-model weight of eq. (5) (the paper: 0.4).
         window: Sliding window F in frames (30 = 1 s at 30 Hz).
         min_covar: Variance floor of the Gaussian HMMs (standardised features).
+        rest_tol: Rest tolerance (rad) of the segmentation; the same test marks the ticks
+            of a participant's behaviour where the user has left rest (the scored ticks,
+            see :func:`user_moving`).
         none_threshold: Confidence below which the decision is *none*.
         heights_m: The participants' heights.
         locations: Participant positions (x, y) in front of Baxter (facing it).
@@ -82,6 +87,7 @@ class Config:
     gamma: float = 0.4
     window: int = 30
     min_covar: float = 0.05
+    rest_tol: float = 0.25
     none_threshold: float = 0.5
     heights_m: tuple[float, ...] = (1.62, 1.68, 1.74, 1.80, 1.88)
     locations: tuple[tuple[float, float], ...] = ((1.3, 0.35), (1.2, 0.0), (1.3, -0.35))
@@ -264,7 +270,8 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
     bar.update()
     pahmm, details = PaHMM.fit(demo, config.n_states, config.n_object_states,
                                gamma=config.gamma, window=config.window,
-                               min_covar=config.min_covar, seed=seed, return_details=True)
+                               min_covar=config.min_covar, rest_tol=config.rest_tol,
+                               seed=seed, return_details=True)
     pahmm = pahmm.with_settings(none_threshold=config.none_threshold)
     bar.update()
     ho_segments = [hohmm_features(f, d) for f, d in zip(details["features"],
@@ -313,6 +320,24 @@ def _clips(script, n_ticks: int, latency: int = 2):
     return out
 
 
+def user_moving(true_skeleton, rest_tol: float = 0.25, latency: int = 2) -> np.ndarray:
+    """``(T,)`` bool: the user's true arm pose is away from its rest pose, shifted by the
+    pipeline latency.
+
+    The same test as the segmentation of the demonstration (:func:`away_from_rest` on the
+    arm angles, rest pose from the first 0.5 s, ``rest_tol`` rad), applied to the recorded
+    true skeleton. A scripted behaviour interval starts and ends with minimum-jerk moves
+    whose first and last ~0.3 s leave the arm within ``rest_tol`` of rest: there the user
+    is still standing at rest and no recogniser can (or should) name a behaviour yet, so
+    those ticks belong to no behaviour and are not scored in the main confusion matrices.
+    """
+    from lfd_drake.learning.pahmm import arm_angles, away_from_rest
+
+    sk = np.asarray(true_skeleton, dtype=float).reshape(-1, 7, 3)
+    away = away_from_rest(arm_angles(sk), 30.0, rest_tol)
+    return np.concatenate([np.zeros(latency, dtype=bool), away])[:len(away)]
+
+
 def _decide_series(ll_h, n_h, ll_o, n_o, gamma, cand, min_obs, thr, dim):
     from lfd_drake.learning.pahmm import decide
 
@@ -322,15 +347,34 @@ def _decide_series(ll_h, n_h, ll_o, n_o, gamma, cand, min_obs, thr, dim):
                      for t in range(len(ll_h))])
 
 
-def _count(pred, actual: str, names, counts: np.ndarray, skip: int) -> None:
+def _count(pred, actual: str, names, counts: np.ndarray, skip: int, mask=None) -> None:
+    """Adds the predictions ``pred[skip:]`` (where ``mask``, if given) to column ``actual``."""
     col = COOPERATIVE.index(actual)
-    for p in pred[skip:]:
+    keep = np.ones(len(pred), dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+    for p in np.asarray(pred)[skip:][keep[skip:]]:
         row = 3 if p < 0 or names[p] not in COOPERATIVE else COOPERATIVE.index(names[p])
         counts[row, col] += 1
 
 
-def _score_clips(models, clips, feats, obj, dist, gammas, window):
-    """Confusion counts (4 x 3) of the three models on the clips for one window length."""
+def _vote(pred, names, skip: int, mask=None) -> int:
+    """One prediction per behaviour instance: the row (take/give/wave/none) most often
+    predicted on the scored ticks, ignoring *none* ticks; *none* only if every tick is."""
+    counts = np.zeros((4, 3))
+    _count(pred, "take", names, counts, skip, mask)
+    votes = counts[:3, 0]
+    return int(np.argmax(votes)) if votes.sum() > 0 else 3
+
+
+def _score_clips(models, clips, feats, obj, dist, gammas, window, moving=None,
+                 argmax: bool = False):
+    """Confusion counts (4 x 3) of the three models on the clips for one window length.
+
+    Only ticks where ``moving`` (:func:`user_moving`) is set are counted; ``"interval"``
+    holds the same counts over every tick of the scripted intervals (no mask) and
+    ``"instances"`` one count per behaviour instance (:func:`_vote` over the scored ticks).
+    With ``argmax``, ``"argmax"`` holds the scored-tick counts of the bare argmax of the
+    decision layer (no confidence threshold, *none* only when every model abstains).
+    """
     from lfd_drake.learning.pahmm import hohmm_features
 
     pa = models["pahmm"].with_settings(window=window)
@@ -338,21 +382,41 @@ def _score_clips(models, clips, feats, obj, dist, gammas, window):
     names = pa.names
     cand = pa.cooperative
     skip = pa.min_observed - 1
-    out = {"pahmm": {g: np.zeros((4, 3)) for g in gammas}, "hohmm": np.zeros((4, 3)),
-           "hrihmm": np.zeros((4, 3))}
+
+    def empty():
+        return {"pahmm": {g: np.zeros((4, 3)) for g in gammas}, "hohmm": np.zeros((4, 3)),
+                "hrihmm": np.zeros((4, 3))}
+
+    out, full, inst, amax = empty(), empty(), empty(), empty()
     for name, a, b in clips:
+        mask = None if moving is None else moving[a:b]
         ws = pa.window_scores(feats[a:b], obj[a:b])
-        for g in gammas:
-            pred = _decide_series(ws["ll_hri"], ws["n_hri"], ws["ll_obj"], ws["n_obj"], g,
-                                  cand, pa.min_observed, pa.none_threshold, pa.means.shape[2])
-            _count(pred, name, names, out["pahmm"][g], skip)
-        pred = _decide_series(ws["ll_hri"], ws["n_hri"], None, None, 0.0, cand,
-                              pa.min_observed, pa.none_threshold, pa.means.shape[2])
-        _count(pred, name, names, out["hrihmm"], skip)
+        preds = {}
         hs = ho.window_scores(hohmm_features(feats[a:b], dist[a:b]))
-        pred = _decide_series(hs["ll"], hs["n"], None, None, 0.0, cand, ho.min_observed,
-                              ho.none_threshold, ho.n_features)
-        _count(pred, name, names, out["hohmm"], skip)
+
+        def series(m, g, thr, ws=ws, hs=hs):
+            if m == "hohmm":
+                return _decide_series(hs["ll"], hs["n"], None, None, 0.0, cand,
+                                      ho.min_observed, thr, ho.n_features)
+            obj_ll = (None, None) if m == "hrihmm" else (ws["ll_obj"], ws["n_obj"])
+            return _decide_series(ws["ll_hri"], ws["n_hri"], *obj_ll, g or 0.0, cand,
+                                  pa.min_observed, thr, pa.means.shape[2])
+
+        keys = [("pahmm", g) for g in gammas] + [("hrihmm", None), ("hohmm", None)]
+        for m, g in keys:
+            preds[(m, g)] = series(m, g, ho.none_threshold if m == "hohmm"
+                                   else pa.none_threshold)
+            if argmax:
+                _count(series(m, g, 0.0), name, names,
+                       amax[m][g] if g is not None else amax[m], skip, mask)
+        for (m, g), pred in preds.items():
+            for dst, msk in ((out, mask), (full, None)):
+                _count(pred, name, names, dst[m][g] if g is not None else dst[m], skip, msk)
+            (inst[m][g] if g is not None else inst[m])[
+                _vote(pred, names, skip, mask), COOPERATIVE.index(name)] += 1
+    out["interval"], out["instances"] = full, inst
+    if argmax:
+        out["argmax"] = amax
     return out
 
 
@@ -406,9 +470,11 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     obj = np.round(logs["object_state"][:, 0]).astype(int)
     dist = logs["object_distances"]
     clips = _clips(script, len(feats))
+    moving = user_moving(logs["user_true"], config.rest_tol)
     gammas = sorted(set(config.gamma_sweep) | {config.gamma})
     windows = sorted(set(config.window_sweep) | {config.window})
-    by_window = {w: _score_clips(models, clips, feats, obj, dist, gammas, w) for w in windows}
+    by_window = {w: _score_clips(models, clips, feats, obj, dist, gammas, w, moving,
+                                 argmax=w == config.window) for w in windows}
     main = by_window[config.window]
     # Noise sweep: re-track the recorded true skeleton offline at each level.
     true_skel = logs["user_true"]
@@ -416,7 +482,7 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     noise = {}
     for lvl in config.noise_sweep:
         f2, o2, d2 = _offline_features(true_skel, bag_p, lvl, seed)
-        res = _score_clips(models, clips, f2, o2, d2, [config.gamma], config.window)
+        res = _score_clips(models, clips, f2, o2, d2, [config.gamma], config.window, moving)
         noise[lvl] = {"pahmm": res["pahmm"][config.gamma], "hohmm": res["hohmm"],
                       "hrihmm": res["hrihmm"]}
     # Per-tick cost of the recogniser (pure step, M behaviours, N states, window F).
@@ -432,6 +498,9 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         **info,
         "confusion": {"pahmm": main["pahmm"][config.gamma], "hohmm": main["hohmm"],
                       "hrihmm": main["hrihmm"]},
+        **{f"confusion_{k}": {"pahmm": main[k]["pahmm"][config.gamma],
+                              "hohmm": main[k]["hohmm"], "hrihmm": main[k]["hrihmm"]}
+           for k in ("interval", "instances", "argmax")},
         "gamma_sweep": {str(g): main["pahmm"][g] for g in gammas},
         "window_sweep": {str(w): {"pahmm": by_window[w]["pahmm"][config.gamma],
                                   "hohmm": by_window[w]["hohmm"],
@@ -547,6 +616,16 @@ def evaluate(config: Config, models, ctx):
         conf["pahmm_calibrated"] = np.sum([np.asarray(r["gamma_sweep"][gamma_star])
                                            for r in ok], axis=0)
     metrics["confusion"] = {m: (_percent(c) / 100.0).tolist() for m, c in conf.items()}
+    # The same over every tick of the scripted intervals (rest ticks included) and with one
+    # vote per behaviour instance.
+    for k in ("interval", "instances", "argmax"):
+        ck = {m: np.sum([np.asarray(r[f"confusion_{k}"][m]) for r in ok], axis=0)
+              for m in MODELS}
+        metrics[f"confusion_{k}"] = {m: (_percent(c) / 100.0).tolist() for m, c in ck.items()}
+        metrics[f"accuracy_{k}"] = {m: _accuracy(c) for m, c in ck.items()}
+        metrics[f"per_behaviour_accuracy_{k}"] = {
+            m: dict(zip(COOPERATIVE, (np.diag(_percent(c)[:3]) / 100.0).tolist(),
+                        strict=True)) for m, c in ck.items()}
     metrics["confusion_counts"] = {m: c.astype(int).tolist() for m, c in conf.items()}
     metrics["accuracy"] = {m: _accuracy(c) for m, c in conf.items()}
     metrics["per_behaviour_accuracy"] = {
@@ -592,8 +671,9 @@ def evaluate(config: Config, models, ctx):
 def _markdown(config: Config, metrics: dict) -> str:
     lines = ["## Table III: confusion matrices of cooperative behaviour predictions", "",
              f"Per-tick predictions over every individual take/give/wave of "
-             f"{metrics['n_ok']} participant-location trials (row = predicted, column = "
-             f"actual, % of the column); gamma = {config.gamma}, F = {config.window}.", "",
+             f"{metrics['n_ok']} participant-location trials, on the ticks where the user "
+             f"has left the rest pose (row = predicted, column = actual, % of the column); "
+             f"gamma = {config.gamma}, F = {config.window}.", "",
              "| model | predicted | take (ours) | give (ours) | wave (ours) | take (paper) | "
              "give (paper) | wave (paper) |", "|---|---|---|---|---|---|---|---|"]
     for m in MODELS:
@@ -618,6 +698,18 @@ def _markdown(config: Config, metrics: dict) -> str:
     if "pahmm_calibrated" in metrics["accuracy"]:
         lines.append(f"| PAHMM (calibrated gamma) | "
                      f"{100 * metrics['accuracy']['pahmm_calibrated']:.1f}% | — |")
+    lines += ["", "Other scorings (mean accuracy; take / give / wave): every tick of the "
+              "scripted intervals (rest ticks included); one majority vote per behaviour "
+              "instance; the bare argmax of the decision layer on the scored ticks (no "
+              "confidence threshold, as the paper's Table III has no *none* predictions):",
+              "", "| model | all interval ticks | per instance | argmax |", "|---|---|---|---|"]
+    for m in MODELS:
+        cells = []
+        for k in ("interval", "instances", "argmax"):
+            pb = metrics[f"per_behaviour_accuracy_{k}"][m]
+            cells.append(f"{100 * metrics[f'accuracy_{k}'][m]:.1f}% ("
+                         + "/".join(f"{100 * pb[b]:.0f}" for b in COOPERATIVE) + ")")
+        lines.append(f"| {m.upper()} | " + " | ".join(cells) + " |")
     lines += ["", f"Recogniser cost: {metrics['recognizer_step_us']:.0f} µs per tick "
               f"(M = 4, N = {config.n_states}, F = {config.window}).", "",
               "Sweeps (mean accuracy): gamma " + ", ".join(

@@ -375,6 +375,11 @@ def test_quick_evaluation_one_participant(models, tmp_path):
         assert c.shape == (4, 3)
         np.testing.assert_allclose(c.sum(axis=0), 1.0)
         assert m["accuracy"][key] == pytest.approx(np.mean(np.diag(c[:3])))
+        for k in ("interval", "instances", "argmax"):
+            ck = np.asarray(m[f"confusion_{k}"][key])
+            assert ck.shape == (4, 3)
+            np.testing.assert_allclose(ck.sum(axis=0), 1.0)
+            assert m[f"accuracy_{k}"][key] == pytest.approx(np.mean(np.diag(ck[:3])))
     # With gamma chosen on other participants, each behaviour is recognised on most ticks.
     cal = np.asarray(m["confusion"]["pahmm_calibrated"])
     assert np.all(np.diag(cal[:3]) > 0.5), np.diag(cal[:3])
@@ -399,3 +404,104 @@ def test_demonstration_without_long_behaviours_is_a_clear_error():
         PaHMM.fit(demo)
     with pytest.raises(ValueError, match="must be"):
         PaHMM.fit(Demonstration(user[:, :5], partner, np.zeros((200, 3))))
+
+
+# --------------------------------------------------------- tied variances
+def test_variances_are_tied_over_states_and_behaviours(models):
+    for key in ("pahmm", "hohmm"):
+        v = models[key].variances
+        np.testing.assert_allclose(v, np.broadcast_to(v[0, 0], v.shape))
+        assert v.min() >= sc.Config().min_covar - 1e-12
+    # HRIHMM is the PaHMM's HRI bank.
+    np.testing.assert_array_equal(models["hrihmm"].variances, models["pahmm"].variances)
+
+
+def test_tied_variance_is_the_ml_variance_of_the_alignment():
+    from lfd_drake.learning.pahmm import _fit_gaussian_lr
+
+    rng = np.random.default_rng(11)
+    t = np.linspace(0, 1, 60)[:, None]
+    segs = [2.0 * t + rng.normal(0, 0.02, (60, 1)), 2.6 * t + rng.normal(0, 0.3, (60, 1))]
+    with threadpool_limits(1):
+        _, _, means, var, paths = _fit_gaussian_lr(segs, 6, 1e-3, 0, tied_variance=True)
+    resid = np.concatenate([s - m[p] for s, m, p in zip(segs, means, paths, strict=True)])
+    np.testing.assert_allclose(var, np.mean(resid ** 2), rtol=1e-12)
+
+
+def test_tied_variance_prefers_the_closer_demonstration():
+    """A precise demonstration next to a noisy one: a new performance close to the precise
+    one but outside its narrow per-state variances is still attributed to it once the
+    variances are shared (with per-state variances the broader model wins)."""
+    from lfd_drake.learning.pahmm import _fit_gaussian_lr
+
+    rng = np.random.default_rng(12)
+    levels = np.repeat([0.0, 1.0, 2.0], 20)[:, None]  # three held poses, 20 frames each
+    segs = [levels + rng.normal(0, 0.01, (60, 1)), 1.3 * levels + rng.normal(0, 0.3, (60, 1))]
+    new = 1.1 * levels + rng.normal(0, 0.01, (60, 1))  # half as far from the first
+
+    def scores(tied):
+        with threadpool_limits(1):
+            sp, tm, mu, var, _ = _fit_gaussian_lr(segs, 3, 1e-3, 0, tied_variance=tied)
+        out = []
+        for m in range(2):
+            h = GaussianHMM(3, covariance_type="diag", init_params="", params="")
+            h.startprob_, h.transmat_, h.means_, h.covars_ = sp[m], tm[m], mu[m], var[m]
+            with threadpool_limits(1):
+                out.append(h.score(new))
+        return out
+
+    per_state, tied = scores(False), scores(True)
+    assert per_state[1] > per_state[0]  # the noisy demonstration wins without tying
+    assert tied[0] > tied[1]  # the closer one wins with a shared metric
+
+
+# ------------------------------------------------------------ scored ticks
+def _arm_skeleton(flex):
+    """``(T, 7, 3)`` straight arms hanging at ``flex`` (rad) forward, torso at the origin."""
+    T = len(flex)
+    sk = np.zeros((T, 7, 3))
+    sk[:, 0] = [0.0, 0.0, 1.2]
+    for i, y in ((1, 0.2), (4, -0.2)):
+        d = np.stack([np.sin(flex), np.zeros(T), -np.cos(flex)], axis=1)
+        sk[:, i] = [0.0, y, 1.45]
+        sk[:, i + 1] = sk[:, i] + 0.3 * d
+        sk[:, i + 2] = sk[:, i + 1] + 0.25 * d
+    return sk
+
+
+def test_user_moving_marks_ticks_away_from_rest():
+    from lfd_drake.systems.baggage import min_jerk
+
+    T = 200
+    flex = np.full(T, 0.1)
+    s = np.arange(40) / 39.0
+    flex[50:90] = 0.1 + 1.0 * min_jerk(s)  # 1.33 s minimum-jerk reach from frame 50
+    flex[90:110] = 1.1
+    flex[110:150] = 1.1 - 1.0 * min_jerk(s)  # and back, at rest from frame 150
+    moving = sc.user_moving(_arm_skeleton(flex), rest_tol=0.25, latency=2)
+    # Both arms flex together: the 6-angle norm is sqrt(2) * |flex - 0.1| (tolerance 0.25
+    # rad), reached where min_jerk(s) = 0.177, i.e. ~11 frames into each move, + latency 2.
+    first, last = np.flatnonzero(moving)[[0, -1]]
+    assert 58 <= first <= 66, first
+    assert 132 <= last <= 142, last
+    assert moving[first:last + 1].all()
+    assert not moving[:50].any() and not moving[150:].any()
+
+
+def test_count_uses_the_mask():
+    names = ("take", "scan", "give", "wave")
+    pred = np.array([0, 0, 2, 2, -1, 3])
+    counts = np.zeros((4, 3))
+    sc._count(pred, "give", names, counts, skip=1,
+              mask=np.array([1, 1, 1, 0, 1, 1], dtype=bool))
+    # Ticks 1, 2, 4, 5 counted: take, give, none, wave in the "give" column.
+    np.testing.assert_array_equal(counts[:, 1], [1, 1, 1, 1])
+    assert counts[:, [0, 2]].sum() == 0
+
+
+def test_instance_vote_ignores_none_ticks():
+    names = ("take", "scan", "give", "wave")
+    assert sc._vote(np.array([-1, -1, -1, 2, 2, 0]), names, skip=0) == 1  # give row
+    assert sc._vote(np.array([-1, -1, -1]), names, skip=0) == 3  # none
+    assert sc._vote(np.array([0, 0, 0, 3, 3]), names, skip=0,
+                    mask=np.array([0, 0, 1, 1, 1], dtype=bool)) == 2  # wave row

@@ -791,7 +791,8 @@ class _QuietHmmlearn:
         self._logger.setLevel(self._level)
 
 
-def _fit_gaussian_lr(segments: list[np.ndarray], n_states: int, min_covar: float, seed: int):
+def _fit_gaussian_lr(segments: list[np.ndarray], n_states: int, min_covar: float, seed: int,
+                     tied_variance: bool = True):
     """Left-right diagonal Gaussian HMMs, one per (standardised) segment.
 
     Frames with missing values (tracker dropouts, NaN) are linearly interpolated before
@@ -799,10 +800,29 @@ def _fit_gaussian_lr(segments: list[np.ndarray], n_states: int, min_covar: float
     a single short segment: interpolation trains the states covering a dropout on noise-free
     ramps (narrower variances), while dropping those frames makes the states look shorter
     (faster transitions). Dropping them was measured (seed 1, whose give segment has 16 %
-    dropout frames): HRIHMM give 14 % -> 1 % and PaHMM (gamma = 0.4) 80.6 % -> 71.1 %, so
-    interpolation is kept.
+    dropout frames, with per-state variances and every tick of the behaviour scored):
+    HRIHMM give 14 % -> 1 % and PaHMM (gamma = 0.4) 80.6 % -> 71.1 %, so interpolation is
+    kept.
+
+    Variances (``tied_variance=True``, default): one diagonal variance shared by every state
+    of every behaviour, the maximum-likelihood tied variance given the Viterbi alignment of
+    the demonstration, ``sigma_d^2 = mean over all frames of (z_td - mu_{q_t, d})^2``
+    (floored at ``min_covar``). With one demonstration a state's own variance comes from
+    ~5 frames, so its relative sampling error is about sqrt(2 / 4) = 70 %, and one
+    behaviour's states can come out systematically narrower than another's by chance
+    (seed 0: 48 % of the *give* variances at the floor vs 21 % for *take*). For a new
+    performer, who lies outside both single-shot models, the broader model then wins
+    whichever trajectory is closer: with per-state variances the HRI model called 92 % of
+    the *give* frames *take* (seed 0), although the two hand-overs have nearly the same arm
+    motion. With a shared metric, comparing behaviours is comparing the distances of the
+    observed features to the demonstrated state means. ``tied_variance=False`` keeps the
+    per-state EM variances (floored).
+
+    Returns:
+        ``(startprobs, transmats, means, variances, paths)`` stacked over segments, with
+        ``paths`` the demonstration's Viterbi state sequences.
     """
-    sp, tm, mu, var, paths = [], [], [], [], []
+    sp, tm, mu, var, paths, zs = [], [], [], [], [], []
     for i, z_raw in enumerate(segments):
         z = _fill_nan(np.asarray(z_raw, dtype=float))
         with warnings.catch_warnings(), _QuietHmmlearn():
@@ -815,9 +835,14 @@ def _fit_gaussian_lr(segments: list[np.ndarray], n_states: int, min_covar: float
         sp.append(model.startprob_)
         tm.append(model.transmat_)
         mu.append(model.means_)
+        zs.append(z)
         # hmmlearn uses min_covar only to initialise; the floor is applied here, after EM.
         var.append(np.maximum(np.diagonal(model.covars_, axis1=1, axis2=2), min_covar))
-    return np.stack(sp), np.stack(tm), np.stack(mu), np.stack(var), paths
+    var = np.stack(var)
+    if tied_variance:
+        resid = np.concatenate([z - m[p] for z, m, p in zip(zs, mu, paths, strict=True)])
+        var[:] = np.maximum(np.mean(resid ** 2, axis=0), min_covar)
+    return np.stack(sp), np.stack(tm), np.stack(mu), var, paths
 
 
 def _per_state_mean(values: np.ndarray, path: np.ndarray, n_states: int) -> np.ndarray:
@@ -919,9 +944,10 @@ class PaHMM(_HMMBank):
     * HRI model ``lambda_m^HRI``: left-right diagonal Gaussian HMM (N states, eqs. (1)-(3))
       over the user's 16-D features, standardised with the demonstration's mean and
       standard deviation. Diagonal covariances: one segment gives ~5 frames per state, too
-      few for a 16-D full covariance; ``min_covar`` (in standardised units) floors the
-      variances after Baum-Welch (hmmlearn only uses it to initialise) so a single
-      performance does not make every other performer impossible.
+      few for a 16-D full covariance. The variances are tied: one diagonal variance for all
+      states of all behaviours (``tied_variance``, see :func:`_fit_gaussian_lr` for why a
+      single demonstration cannot give per-state variances that compare fairly across
+      behaviours), floored at ``min_covar`` (standardised units).
     * responses ``r_n = (theta_n, k_n, c_n)`` per state: mean partner arm angles, mean
       partner-minus-user wrist translation (active wrists: the ones that moved most in the
       segment; expressed in the user's torso frame so it can be projected at the user's
@@ -1013,7 +1039,7 @@ class PaHMM(_HMMBank):
             rest_tol: float = 0.25, min_duration_s: float = 1.0, alpha: float = 0.015,
             min_coop_fraction: float = 0.2, velocity_lag: int = 3,
             near_fraction: float = 0.35, observe_none: bool = False, seed: int = 0,
-            return_details: bool = False):
+            tied_variance: bool = True, return_details: bool = False):
         """Learn all models from one demonstration (segments in ``demo.labels`` order).
 
         Returns:
@@ -1045,7 +1071,8 @@ class PaHMM(_HMMBank):
         obj = np.array([object_state(po[t], ut[t], pt[t], near_fraction)
                         for t in range(len(po))])
         z_segs = [(feats[a:b] - mu) / sd for a, b in segs]  # NaN: see _fit_gaussian_lr
-        sp, tm, means, var, paths = _fit_gaussian_lr(z_segs, n_states, min_covar, seed)
+        sp, tm, means, var, paths = _fit_gaussian_lr(z_segs, n_states, min_covar, seed,
+                                                     tied_variance)
         theta, kk, cc, coop = [], [], [], []
         osp, otm, oem = [], [], []
         for (a, b), path in zip(segs, paths, strict=True):
@@ -1213,12 +1240,14 @@ class SingleLayerHMM(_HMMBank):
     @classmethod
     def fit(cls, names: Sequence[str], segments: Sequence[np.ndarray], cooperative,
             n_states: int = 20, min_covar: float = 0.05, window: int = 30, seed: int = 0,
-            label: str = "hohmm") -> SingleLayerHMM:
-        """Fit one left-right diagonal Gaussian HMM per raw feature segment (standardised)."""
+            label: str = "hohmm", tied_variance: bool = True) -> SingleLayerHMM:
+        """Fit one left-right diagonal Gaussian HMM per raw feature segment (standardised;
+        variances tied over all states and behaviours as for the PaHMM, see
+        :func:`_fit_gaussian_lr`)."""
         segs = [np.asarray(s, dtype=float) for s in segments]
         mu, sd = _standardiser(np.concatenate(segs))
         z = [(s - mu) / sd for s in segs]  # NaN rows left to _fit_gaussian_lr
-        sp, tm, means, var, _ = _fit_gaussian_lr(z, n_states, min_covar, seed)
+        sp, tm, means, var, _ = _fit_gaussian_lr(z, n_states, min_covar, seed, tied_variance)
         return cls(names, sp, tm, means, var, mu, sd, cooperative, window=window, label=label)
 
     def reset(self) -> None:
