@@ -53,6 +53,7 @@ from lfd_drake.learning.lifting import (
     FOLLOWER,
     LEADER,
     AdmittanceParams,
+    GuardCalibration,
     LiftingGMR,
     PartnerParams,
     cusum_engage_level,
@@ -60,7 +61,9 @@ from lfd_drake.learning.lifting import (
     fit_role_mixture,
     guard_threshold,
     heldout_loglik,
+    load_lifting_model,
     sample_partner,
+    save_lifting_model,
 )
 from lfd_drake.learning.random import make_rng
 
@@ -69,6 +72,8 @@ SUMMARY = ("GMM/GMR admittance controller lifting a beam with simulated partners
            "leader/follower role switching (HRP-2 lifting study)")
 DEFAULT_TRIALS = 71
 QUICK_TRIALS = 6
+#: File name of the taught model written by :func:`run_episode` (``.npz`` + JSON header).
+MODEL_FILE = "lifting_model.npz"
 
 #: The paper's numbers (Sec. IV.B-C).
 PAPER = {"n_trials": 71, "n_success": 38, "n_follower": 23, "switches": 14, "n_subjects": 13}
@@ -138,6 +143,14 @@ class Config:
             the beam rests (``|xd|`` below ``settle_speed``) for ``guard_release_s``: the
             force conflict it protects against is over (2 N: a few times the wrist noise
             plus a person's tremor).
+        guard_goal_hold: While the guard is engaged and the beam is within ``goal_band_m``
+            of the taught goal height (the mean end height of the demonstrations), it does
+            not release: the lift is finished and the passive follower holds it. Without
+            the hold the learned law, handed back at the goal, drifts up against the
+            resting partner, a resisting force maps to an upward velocity target through
+            the robot-leader components, and the guard re-engages about once per second
+            until the time limit (see
+            :class:`~lfd_drake.learning.lifting.AdmittanceParams`).
         goal_band_m, settle_speed, max_force_N, jerk_factor, speed_ratio_range, max_dip_m:
             Success definition (see the module docstring).
         dropout: ``(t0, t1)`` force-sensor dropout used by ``run`` (shows hold/flag/recover).
@@ -173,6 +186,7 @@ class Config:
     guard_tau: float = 0.1
     guard_jerk_factor: float = float("inf")
     guard_quiet_force_N: float = 2.0
+    guard_goal_hold: bool = True
     goal_band_m: float = 0.06
     settle_speed: float = 0.03
     max_force_N: float = 30.0
@@ -211,6 +225,8 @@ class LiftModels:
         hmm: ``(startprob, transmat)`` of the HMM-weighted variant.
         guard_threshold: OOD log-likelihood threshold (nats).
         guard_engage_nats: CUSUM engage level of the guard (nats; 0: fixed dwell).
+        guard_goal_x: Taught goal height, the mean end height of the demonstrations (m;
+            the guard's goal hold; ``nan``: unknown, no hold).
         demos: ``{"leader": [...], "follower": [...]}`` ``(T, 3)`` arrays (robot's role).
         demo_stats: Reference values for the success definition.
     """
@@ -221,10 +237,47 @@ class LiftModels:
     demos: dict
     demo_stats: dict
     guard_engage_nats: float = 0.0
+    guard_goal_x: float = float("nan")
 
     def lifting_gmr(self, mode: str = "mixed") -> LiftingGMR:
         """The controller's GMR; the default ``mode`` is :class:`Config`'s default."""
         return LiftingGMR(self.gmr, mode=mode)
+
+    @property
+    def guard(self) -> GuardCalibration:
+        """The guard's learned parameters (threshold, CUSUM level, goal height)."""
+        return GuardCalibration(self.guard_threshold, self.guard_engage_nats, self.guard_goal_x)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the model as ``.npz`` + JSON header (:func:`save_lifting_model`).
+
+        Besides the mixture, the HMM and the guard calibration the file holds the
+        demonstration statistics (JSON) and the demonstrations themselves (per role one
+        ``(N, 3)`` array and the lift lengths), so :meth:`load` gives back everything the
+        controller and the success definition use.
+        """
+        arrays = {}
+        for role in ("leader", "follower"):
+            d = self.demos[role]
+            arrays[f"demos_{role}"] = (np.concatenate(d) if d else np.zeros((0, 3)))
+            arrays[f"demo_lengths_{role}"] = np.array([len(a) for a in d], dtype=np.int64)
+        return save_lifting_model(path, self.gmr, self.hmm, self.guard,
+                                  extra_params={"demo_stats": self.demo_stats},
+                                  extra_arrays=arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> LiftModels:
+        """Read a file written by :meth:`save`."""
+        f = load_lifting_model(path)
+        arrays = f.extra["arrays"]
+        demos = {}
+        for role in ("leader", "follower"):
+            data = arrays.get(f"demos_{role}", np.zeros((0, 3)))
+            cuts = np.cumsum(arrays.get(f"demo_lengths_{role}", np.zeros(0, dtype=int)))[:-1]
+            demos[role] = [a for a in np.split(data, cuts) if len(a)]
+        return cls(gmr=f.gmr, hmm=f.hmm, guard_threshold=f.guard.threshold, demos=demos,
+                   demo_stats=dict(f.extra["params"].get("demo_stats", {})),
+                   guard_engage_nats=f.guard.engage_nats, guard_goal_x=f.guard.goal_x)
 
 
 # ------------------------------------------------------------------------------ simulation
@@ -354,7 +407,8 @@ def simulate(config: Config, *, partner: PartnerParams, seed: int, controller=No
         names = ctrl.law.STATE
         for key, name in (("xd_star", "xd_star"), ("p_leader", "p_leader"),
                           ("loglik", "log_likelihood"), ("fault", "fault"),
-                          ("alpha", "guard_alpha"), ("xd_hat", "xd_hat"), ("x_hat", "x_hat")):
+                          ("alpha", "guard_alpha"), ("xd_hat", "xd_hat"), ("x_hat", "x_hat"),
+                          ("guard_on", "guard_on")):
             out[key] = law[names.index(name)][:n]
     else:
         out["xd_star"] = logs["reference_velocity"].FindLog(context).data()[-1][:n]
@@ -445,7 +499,8 @@ def teach(config: Config, seed: int, progress: bool = True) -> LiftModels:
     }
     return LiftModels(gmr=gmr, hmm=hmm, guard_threshold=thr,
                       demos={"leader": demos["leader"], "follower": demos["follower"]},
-                      demo_stats=stats, guard_engage_nats=engage)
+                      demo_stats=stats, guard_engage_nats=engage,
+                      guard_goal_x=float(np.mean([d[-1, 0] for d in every])))
 
 
 # ------------------------------------------------------------------------------ trials
@@ -461,7 +516,10 @@ def controller_params(config: Config, models: LiftModels, guard: bool) -> Admitt
                             guard_max_jerk=config.guard_jerk_factor
                             * models.demo_stats["max_jerk"],
                             guard_quiet_force=config.guard_quiet_force_N,
-                            guard_quiet_speed=config.settle_speed)
+                            guard_quiet_speed=config.settle_speed,
+                            guard_goal_x=(models.guard_goal_x if config.guard_goal_hold
+                                          else float("nan")),
+                            guard_goal_band=config.goal_band_m)
 
 
 def trial_plan(config: Config, trial_id: int) -> tuple[int, str]:
@@ -553,6 +611,7 @@ def assess(config: Config, models: LiftModels, tr: dict, partner: PartnerParams)
            "switches": count_switches(t, pl, xd), "fault_ticks": int(np.sum(tr["fault"] > 0)),
            "min_guard_alpha": float(np.min(tr["alpha"])),
            "guard_engaged": bool(np.min(tr["alpha"]) < 1.0),
+           "guard_engage_events": int(np.sum(np.diff(np.r_[0.0, tr["guard_on"]]) > 0.5)),
            "real_time_factor": float(tr["real_time_factor"])}
     if partner.behaviour == "abrupt_stop":
         after = t >= partner.switch_times[0] + partner.delay
@@ -735,6 +794,8 @@ def run_episode(config: Config, models: LiftModels, seed: int, out_dir: Path,
                 "episode: follower->leader subject, force dropout "
                 f"{t0:.2f}-{t1:.2f} s")
     metrics["figures"] = ["fig2_demonstrations.png", "fig3_gmm.png", "episode_traces.png"]
+    models.save(out_dir / MODEL_FILE)
+    metrics["model_files"] = [MODEL_FILE]
     return metrics
 
 
@@ -805,6 +866,13 @@ def evaluate(config: Config, models: LiftModels, ctx):
             "n_other_trials_outcome_changed": sum(r["gmr"]["success"] != r["guarded"]["success"]
                                                   for r in others),
             "n_abrupt_trials_engaged": sum(r["guarded"]["guard_engaged"] for r in abrupt),
+            # release/re-engage cycling: trials in which the guard engaged more than once
+            "n_other_trials_cycling": sum(r["guarded"]["guard_engage_events"] > 1
+                                          for r in others),
+            "n_abrupt_trials_cycling": sum(r["guarded"]["guard_engage_events"] > 1
+                                           for r in abrupt),
+            "engage_events_other_trials": int(sum(r["guarded"]["guard_engage_events"]
+                                                  for r in others)),
         },
         "hmm_vs_gmm": {
             "n_switching_trials": len(switch_trials),
@@ -827,6 +895,7 @@ def evaluate(config: Config, models: LiftModels, ctx):
                        "success_guarded": o.metrics["guarded"]["success"],
                        "cause_guarded": o.metrics["guarded"]["failure_cause"],
                        "guard_engaged": o.metrics["guarded"]["guard_engaged"],
+                       "guard_engage_events": o.metrics["guarded"]["guard_engage_events"],
                        "final_x_guarded": o.metrics["guarded"]["final_x"]} for o in ok],
     }
     figures = _eval_figures(config, models, ok, Path(ctx.out_dir))
@@ -911,7 +980,9 @@ def _markdown(config: Config, m: dict) -> str:
         f"{g['n_abrupt_trials_engaged']}/{a['n_trials']} abrupt-stop trials and in "
         f"{g['n_other_trials_engaged']}/{g['n_other_trials']} other trials; the outcome "
         f"(success or not) of {g['n_other_trials_outcome_changed']} other trials differs "
-        "between the two controllers (a trial where the guard never engages is identical).",
+        "between the two controllers (a trial where the guard never engages is identical). "
+        f"It engaged more than once (release and re-engage) in {g['n_other_trials_cycling']} "
+        f"other trials and in {g['n_abrupt_trials_cycling']} abrupt-stop trials.",
         "",
         "## GMM responsibilities vs HMM forward variable (switching subjects)", "",
         "| | GMM (paper) | HMM |", "|---|---|---|",

@@ -404,13 +404,82 @@ def test_partner_models():
 
 
 def test_model_file_roundtrip(tmp_path):
+    """The file keeps the mixture, the HMM and the whole guard calibration (threshold, CUSUM
+    engage level, goal height); format-1 files (threshold only) still load."""
+    from lfd_drake.learning.lifting import LIFTING_FORMAT, GuardCalibration
+    from lfd_drake.learning.serialization import ModelFileError, load_arrays, save_arrays
+
     g = _random_mixture(make_rng(2))
     hmm = (np.full(4, 0.25), np.full((4, 4), 0.25))
-    path = save_lifting_model(tmp_path / "lift", g, hmm, -3.5)
-    g2, hmm2, thr = load_lifting_model(path)
+    guard = GuardCalibration(-3.5, 41.25, 1.1)
+    path = save_lifting_model(tmp_path / "lift", g, hmm, guard,
+                              extra_params={"note": [1, 2]},
+                              extra_arrays={"demo": np.arange(6.0).reshape(2, 3)})
+    f = load_lifting_model(path)
+    g2, hmm2, guard2, extra = f  # a named 4-tuple
+    assert f.gmr is g2 and f.guard is guard2
     np.testing.assert_allclose(g2.means_, g.means_)
     np.testing.assert_array_equal(g2.component_source_, g.component_source_)
-    assert thr == -3.5 and hmm2[1].shape == (4, 4)
+    assert guard2 == guard and hmm2[1].shape == (4, 4)
+    assert extra["params"] == {"note": [1, 2]}
+    np.testing.assert_array_equal(extra["arrays"]["demo"], np.arange(6.0).reshape(2, 3))
+    arrays, params = load_arrays(path, "LiftingModel")
+    assert params["lifting_format"] == LIFTING_FORMAT and params["guard_engage_nats"] == 41.25
+    # no goal height: stored as JSON null, read back as nan
+    f = load_lifting_model(save_lifting_model(tmp_path / "nogoal", g, hmm,
+                                              GuardCalibration(-3.5, 2.0)))
+    assert np.isnan(f.guard.goal_x) and f.guard.engage_nats == 2.0
+    # a format-1 file (only the threshold): fixed-dwell rule, no goal hold
+    old = {k: arrays[k] for k in ("weights", "means", "covariances", "component_source",
+                                  "startprob", "transmat")}
+    p1 = save_arrays(tmp_path / "v1", "LiftingModel", old,
+                     {"guard_threshold": -3.5, "n_samples": int(params["n_samples"])})
+    assert load_lifting_model(p1).guard == GuardCalibration(-3.5, 0.0)
+    p9 = save_arrays(tmp_path / "v9", "LiftingModel", old,
+                     {**params, "lifting_format": LIFTING_FORMAT + 1})
+    with pytest.raises(ModelFileError, match="lifting_format"):
+        load_lifting_model(p9)
+    with pytest.raises(ValueError):
+        GuardCalibration(-3.5, -1.0)
+
+
+def test_guard_goal_hold():
+    """Engaged inside the goal band, neither release rule hands back to the learned law
+    (without the hold the in-distribution rest sample releases it); out of the band the
+    release rules apply again."""
+    model = _toy_model()
+    thr = -10.0
+    base = dict(guard=True, guard_threshold=thr, guard_engage_nats=50.0, guard_tau=0.05,
+                guard_release_s=0.1, guard_quiet_force=2.0, guard_quiet_speed=0.03,
+                max_accel=1e3)
+    hold = AdmittanceLaw(model, AdmittanceParams(**base, guard_goal_x=0.9,
+                                                 guard_goal_band=0.05))
+    free = AdmittanceLaw(model, AdmittanceParams(**base))
+    ood = (0.95, 0.25, -40.0)
+    inside = (0.9, 0.2, 5.0)  # well inside the data (release level) at the goal height
+    quiet = (0.92, 0.0, 0.5)  # at rest, no force, in the band
+    assert model.log_likelihood(inside) > thr + 5.0
+    for law in (hold, free):
+        s = law.step(law.initial_state(), *ood)
+        assert s[8] == 1.0
+        for k in range(400):
+            s = law.step(s, *(inside if k % 2 else quiet))
+        if law is hold:
+            assert s[8] == 1.0 and s[4] < 1e-6  # still the passive follower
+        else:
+            assert s[8] == 0.0 and s[4] == 1.0
+    # the person takes the beam out of the band: the usual release applies
+    out = (0.8, 0.2, 5.0)
+    assert abs(out[0] - 0.9) > 0.05 and model.log_likelihood(out) > thr + 5.0
+    s = hold.step(hold.initial_state(), *ood)
+    for _ in range(hold.params.release_ticks):
+        assert s[8] == 1.0
+        s = hold.step(s, *out)
+    assert s[8] == 0.0
+    with pytest.raises(ValueError):
+        AdmittanceParams(guard_goal_x=np.inf)
+    with pytest.raises(ValueError):
+        AdmittanceParams(guard_goal_band=-0.1)
 
 
 @pytest.fixture(scope="module")
@@ -487,3 +556,67 @@ def test_leader_and_follower_partner_complete_the_lift(quick_models, behaviour, 
     tr_g = cl.simulate(cfg, partner=partner, seed=0, controller=ctrl_g)
     assert np.all(tr_g["alpha"] == 1.0)
     np.testing.assert_array_equal(tr_g["x"], tr["x"])
+
+
+def test_guard_goal_hold_stops_cycling_in_closed_loop(quick_models):
+    """A follower->leader subject for whom the guard engages near the goal: without the goal
+    hold the guard releases at rest at the goal, the learned law lurches up and the guard
+    engages again (cycling, unsettled at the time limit); with it the guard engages once
+    and the lift ends settled in the goal band."""
+    import dataclasses
+
+    from lfd_drake.scenarios import collaborative_lifting as cl
+
+    cfg, models = quick_models
+    partner = sample_partner(make_rng(106, 11), "follower_to_leader",
+                             base=cl.subject_params(cfg, 6))
+    res = {}
+    for hold in (False, True):
+        c = dataclasses.replace(cfg, guard_goal_hold=hold)
+        ctrl = {"model": models.lifting_gmr(cfg.gmr_mode),
+                "params": cl.controller_params(c, models, guard=True), "hmm": None}
+        tr = cl.simulate(cfg, partner=partner, seed=106, controller=ctrl)
+        res[hold] = cl.assess(cfg, models, tr, partner), tr
+    free, held = res[False][0], res[True][0]
+    assert free["guard_engage_events"] >= 3 and free["failure_cause"] == "not_reached"
+    assert held["guard_engage_events"] == 1 and held["success"], held
+    tr = res[True][1]
+    goal = models.guard_goal_x
+    # once engaged inside the band the latch stays on (the passive follower holds the lift)
+    in_band = np.abs(tr["x"] - goal) <= cfg.goal_band_m
+    first = np.flatnonzero((tr["guard_on"] > 0.5) & in_band)
+    assert first.size and np.all(tr["guard_on"][first[0]:] == 1.0)
+
+
+def test_run_writes_model_file_that_reproduces_the_controller(quick_models, tmp_path):
+    """``run_episode`` writes ``lifting_model.npz``; the model loaded from it gives the same
+    controller output as the one in memory (bit for bit), including the guard calibration
+    (threshold, CUSUM engage level, goal height)."""
+    from lfd_drake.learning.lifting import AdmittanceLaw as Law
+    from lfd_drake.scenarios import collaborative_lifting as cl
+
+    cfg, models = quick_models
+    metrics = cl.run_episode(cfg, models, 0, tmp_path, record=False)
+    assert metrics["model_files"] == [cl.MODEL_FILE]
+    loaded = cl.LiftModels.load(tmp_path / cl.MODEL_FILE)
+    assert loaded.guard == models.guard
+    assert loaded.guard_engage_nats == models.guard_engage_nats > 0.0
+    assert np.isfinite(loaded.guard_goal_x) and loaded.guard_goal_x == models.guard_goal_x
+    assert loaded.demo_stats == models.demo_stats
+    for role in ("leader", "follower"):
+        assert len(loaded.demos[role]) == len(models.demos[role])
+        for a, b in zip(loaded.demos[role], models.demos[role], strict=True):
+            np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(loaded.hmm[1], models.hmm[1])
+    rows = np.concatenate(models.demos["leader"] + models.demos["follower"])[::7]
+    rows = np.vstack([rows, [[0.95, 0.3, -40.0]] * 5, rows[:200]])  # engage the guard too
+    for guard in (False, True):
+        laws = [Law(m.lifting_gmr(cfg.gmr_mode), cl.controller_params(cfg, m, guard=guard))
+                for m in (models, loaded)]
+        s = [law.initial_state() for law in laws]
+        engaged = False
+        for row in rows:
+            s = [law.step(si, *row) for law, si in zip(laws, s, strict=True)]
+            np.testing.assert_array_equal(s[0], s[1])
+            engaged |= bool(s[0][8] == 1.0)
+        assert engaged == guard

@@ -46,6 +46,8 @@ __all__ = [
     "X", "XD", "F", "LEADER", "FOLLOWER", "min_jerk", "fit_role_mixture", "LiftingGMR",
     "AdmittanceParams", "AdmittanceLaw", "fit_role_hmm", "PartnerParams", "sample_partner",
     "partner_force", "BEHAVIOURS", "guard_threshold", "heldout_loglik", "cusum_engage_level",
+    "GuardCalibration", "LiftingModelFile", "LIFTING_FORMAT", "save_lifting_model",
+    "load_lifting_model",
 ]
 
 #: Column indices of the joint vector ``(x, xd, F)``.
@@ -470,7 +472,18 @@ class AdmittanceParams:
       through a first-order filter of time constant ``guard_tau`` (a smooth hand-over, not
       a switch; it changes by at most ``dt / guard_tau`` per tick) and is snapped to
       exactly 1 once it is within ``1e-3`` of it after a release, so a trial in which the
-      guard never engages is bit-identical to the unguarded controller.
+      guard never engages is bit-identical to the unguarded controller;
+    * *goal hold*: while the guard is engaged and the beam is within ``guard_goal_band`` of
+      the taught goal height ``guard_goal_x`` (the mean end height of the demonstrations),
+      neither release rule applies: the lift is finished there, the passive follower holds
+      it (and still moves with the person, who can take the beam out of the band, after
+      which the release rules apply again). Handing back at the goal gains nothing -- the
+      learned law should rest there -- and measured it does not rest: its velocity target
+      at the goal keeps a small upward drift, the partner resists (``F < 0``), and with the
+      robot-leader components a resisting force maps to an upward velocity target, so the
+      learned law lurches up, leaves the data and the guard engages again about once per
+      second (release/re-engage cycling until the time limit, ending unsettled).
+      ``guard_goal_x = nan`` (default) disables the hold.
 
     Attributes:
         kp: Position gain ``kappa^p`` (1/s^2).
@@ -501,6 +514,8 @@ class AdmittanceParams:
             left at rest at mid-height -- a state no demonstration contains, so ``log p``
             stays low -- keeps both partners passive forever. ``guard_quiet_force = 0``
             disables it.
+        guard_goal_x: Taught goal height of the goal hold (m; ``nan``: no hold).
+        guard_goal_band: Half-width of the goal hold's band around ``guard_goal_x`` (m).
         fault_hold_ticks: Consecutive bad samples after which the held command decays
             to zero (the robot stops rather than coasting blind).
     """
@@ -521,13 +536,15 @@ class AdmittanceParams:
     guard_max_jerk: float = np.inf
     guard_quiet_force: float = 0.0
     guard_quiet_speed: float = 0.0
+    guard_goal_x: float = np.nan
+    guard_goal_band: float = 0.0
     fault_hold_ticks: int = 40
 
     def __post_init__(self):
         for name in ("kp", "kv", "dt", "max_accel", "max_speed", "guard_engage_nats",
                      "guard_engage_s",
                      "guard_release_nats", "guard_release_s", "guard_tau", "guard_damping",
-                     "guard_quiet_force", "guard_quiet_speed"):
+                     "guard_quiet_force", "guard_quiet_speed", "guard_goal_band"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -535,6 +552,8 @@ class AdmittanceParams:
             raise ValueError(f"guard_max_jerk must be > 0, got {self.guard_max_jerk!r}")
         if self.dt <= 0 or self.guard_damping <= 0:
             raise ValueError("dt and guard_damping must be > 0")
+        if np.isinf(self.guard_goal_x):
+            raise ValueError(f"guard_goal_x must be finite or nan, got {self.guard_goal_x!r}")
 
     @property
     def engage_ticks(self) -> int:
@@ -562,7 +581,7 @@ class AdmittanceLaw:
     Per tick with a finite sample ``(x, xd, F)``::
 
         xd_hat, x_hat = GMR(x, xd, F)                        eqs. (2)-(3)
-        on = latch(log p(xi))                                guard (see AdmittanceParams)
+        on = latch(log p(xi), x)                             guard (see AdmittanceParams)
         a  = lowpass(1 - on)                                 1 when the guard is disabled
         xd_t = a xd_hat + (1 - a) F / B_c                    passive follower blend
         xdd* = a kp (x_hat - x) + kv (xd_t - xd)             eq. (4), clipped
@@ -614,8 +633,9 @@ class AdmittanceLaw:
             s[self.n_base:] = np.nan  # forward variable not started
         return s
 
-    def _guard(self, s: np.ndarray, ll: float, xd: float, f: float) -> None:
-        """Latch with level/time hysteresis, then the smooth blend factor (in place)."""
+    def _guard(self, s: np.ndarray, ll: float, x: float, xd: float, f: float) -> None:
+        """Latch with level/time hysteresis and the goal hold, then the smooth blend factor
+        (in place)."""
         p = self.params
         if s[8] < 0.5:  # learned behaviour: accumulate the evidence of a departure
             if p.guard_engage_nats > 0.0:
@@ -626,6 +646,8 @@ class AdmittanceLaw:
                 engage = s[9] >= self._engage
             if engage:
                 s[8], s[9] = 1.0, 0.0
+        elif abs(x - p.guard_goal_x) <= p.guard_goal_band:  # goal hold (False for nan)
+            s[9] = 0.0
         else:  # passive: count the sustained recovery
             back = ll > p.guard_threshold + p.guard_release_nats or (
                 abs(f) < p.guard_quiet_force and abs(xd) < p.guard_quiet_speed)
@@ -668,7 +690,7 @@ class AdmittanceLaw:
         s[2] = float(self.model.leader_mask @ weights) if self.hmm else p_leader
         s[3] = ll
         if p.guard:
-            self._guard(s, ll, xd, f)
+            self._guard(s, ll, x, xd, f)
         else:
             s[4] = 1.0
         a = s[4]
@@ -890,18 +912,123 @@ def partner_force(p: PartnerParams, memory: np.ndarray, t: float, x: float, xd: 
 
 
 # ------------------------------------------------------------------------------ files
-def save_lifting_model(path: str | Path, gmr: GMR, hmm, guard_thr: float) -> Path:
-    """Write the merged mixture, the HMM and the guard threshold as ``.npz`` + JSON header."""
+#: Layout version of the lifting model file (header parameter ``lifting_format``). 1: only
+#: ``guard_threshold`` (files without the parameter); 2: the full :class:`GuardCalibration`.
+LIFTING_FORMAT = 2
+
+
+@dataclass(frozen=True)
+class GuardCalibration:
+    """The out-of-distribution guard's learned parameters (all from the demonstrations).
+
+    Attributes:
+        threshold: Log-likelihood threshold (nats, :func:`guard_threshold` of the held-out
+            log-likelihoods).
+        engage_nats: CUSUM engage level (nats, :func:`cusum_engage_level`; ``0`` selects the
+            fixed-dwell rule).
+        goal_x: Taught goal height of the goal hold (m, the mean end height of the
+            demonstrations; ``nan``: no goal hold).
+    """
+
+    threshold: float
+    engage_nats: float = 0.0
+    goal_x: float = float("nan")
+
+    def __post_init__(self):
+        if not np.isfinite(self.threshold):
+            raise ValueError(f"threshold must be finite, got {self.threshold!r}")
+        if not (np.isfinite(self.engage_nats) and self.engage_nats >= 0.0):
+            raise ValueError(f"engage_nats must be finite and >= 0, got {self.engage_nats!r}")
+        if np.isinf(self.goal_x):
+            raise ValueError(f"goal_x must be finite or nan, got {self.goal_x!r}")
+
+
+class LiftingModelFile(tuple):
+    """What :func:`load_lifting_model` returns: ``(gmr, hmm, guard, extra)``.
+
+    A named 4-tuple: ``gmr`` (the merged :class:`GMR`), ``hmm`` (``(startprob,
+    transmat)``), ``guard`` (:class:`GuardCalibration`) and ``extra`` (``dict``: the
+    caller's additional JSON parameters and arrays stored with :func:`save_lifting_model`,
+    ``{"params": {...}, "arrays": {...}}``).
+    """
+
+    __slots__ = ()
+
+    def __new__(cls, gmr, hmm, guard, extra):
+        return super().__new__(cls, (gmr, hmm, guard, extra))
+
+    gmr = property(lambda self: self[0])
+    hmm = property(lambda self: self[1])
+    guard = property(lambda self: self[2])
+    extra = property(lambda self: self[3])
+
+
+def save_lifting_model(path: str | Path, gmr: GMR, hmm, guard: GuardCalibration,
+                       extra_params: dict | None = None,
+                       extra_arrays: dict | None = None) -> Path:
+    """Write the merged mixture, the HMM and the guard calibration as ``.npz`` + JSON header.
+
+    The header's ``params`` hold ``lifting_format`` (:data:`LIFTING_FORMAT`), the guard's
+    ``guard_threshold``, ``guard_engage_nats`` and ``guard_goal_x`` (JSON ``null`` for
+    ``nan``), ``n_samples`` and, under ``extra``, ``extra_params`` (JSON-serialisable).
+    ``extra_arrays`` are stored as ``extra__<name>`` arrays.
+
+    Args:
+        path: Target file (``.npz`` appended when missing).
+        gmr: The merged mixture.
+        hmm: ``(startprob, transmat)``.
+        guard: :class:`GuardCalibration` (a bare ``float`` is read as a threshold with the
+            fixed-dwell rule and no goal hold).
+        extra_params, extra_arrays: Optional caller data (e.g. demonstration statistics).
+    """
+    if not isinstance(guard, GuardCalibration):
+        guard = GuardCalibration(float(guard))
     start, trans = hmm
-    return save_arrays(path, "LiftingModel", {
-        "weights": gmr.weights_, "means": gmr.means_, "covariances": gmr.covariances_,
-        "component_source": gmr.component_source_, "startprob": start, "transmat": trans},
-        {"guard_threshold": float(guard_thr), "n_samples": int(gmr.n_samples_)})
+    arrays = {"weights": gmr.weights_, "means": gmr.means_, "covariances": gmr.covariances_,
+              "component_source": gmr.component_source_, "startprob": start,
+              "transmat": trans}
+    for name, value in (extra_arrays or {}).items():
+        arrays[f"extra__{name}"] = value
+    goal = None if np.isnan(guard.goal_x) else float(guard.goal_x)
+    return save_arrays(path, "LiftingModel", arrays, {
+        "lifting_format": LIFTING_FORMAT, "guard_threshold": float(guard.threshold),
+        "guard_engage_nats": float(guard.engage_nats), "guard_goal_x": goal,
+        "n_samples": int(gmr.n_samples_), "extra": dict(extra_params or {})})
 
 
-def load_lifting_model(path: str | Path):
-    """Read :func:`save_lifting_model`'s file: ``(gmr, (startprob, transmat), threshold)``."""
+def load_lifting_model(path: str | Path) -> LiftingModelFile:
+    """Read :func:`save_lifting_model`'s file.
+
+    Files of format 1 (no ``lifting_format`` in the header; they stored only the threshold)
+    load with ``engage_nats = 0`` (the fixed-dwell rule, the only engage rule their
+    calibration defines) and no goal hold. A format newer than :data:`LIFTING_FORMAT` is
+    refused.
+
+    Returns:
+        :class:`LiftingModelFile` ``(gmr, (startprob, transmat), GuardCalibration, extra)``.
+
+    Raises:
+        FileNotFoundError: no such file.
+        lfd_drake.learning.serialization.ModelFileError: not a lifting model file, or of an
+            unknown format.
+    """
+    from lfd_drake.learning.serialization import ModelFileError
+
     arrays, params = load_arrays(path, "LiftingModel")
+    fmt = params.get("lifting_format", 1)
+    if not isinstance(fmt, int) or not 1 <= fmt <= LIFTING_FORMAT:
+        raise ModelFileError(f"{path}: lifting_format {fmt!r} is not supported (this version "
+                             f"reads 1..{LIFTING_FORMAT})")
     gmr = GMR.from_params(arrays["weights"], arrays["means"], arrays["covariances"],
                           arrays["component_source"], n_samples=int(params["n_samples"]))
-    return gmr, (arrays["startprob"], arrays["transmat"]), float(params["guard_threshold"])
+    if fmt == 1:
+        guard = GuardCalibration(float(params["guard_threshold"]))
+    else:
+        goal = params.get("guard_goal_x")
+        guard = GuardCalibration(float(params["guard_threshold"]),
+                                 float(params["guard_engage_nats"]),
+                                 float("nan") if goal is None else float(goal))
+    extra = {"params": dict(params.get("extra", {})),
+             "arrays": {k[len("extra__"):]: v for k, v in arrays.items()
+                        if k.startswith("extra__")}}
+    return LiftingModelFile(gmr, (arrays["startprob"], arrays["transmat"]), guard, extra)
