@@ -26,8 +26,11 @@ The scene and the experiment, read top to bottom:
   robot; ``GMRPolicy`` (eq. (7), weights from the current input only) is the baseline.
 * **experiment** (``evaluate``): leave-one-out per initial position (MSE and smoothness
   against the held-out teacher demonstration), then closed loop from the 10 trained
-  positions and ``n_trials`` random ones with a time limit (the policy keeps acting after
-  a miss, which is the paper's "retries"); success = the ball leaves through the hole.
+  positions, ``n_trials`` random ones and ``n_centre`` starts near the floor centre (the
+  one ambiguous reading, see :func:`centre_radius`) with a time limit (the policy keeps
+  acting after a miss, which is the paper's "retries"); success = the ball leaves through
+  the hole. Per condition: success, mean / median / 90th percentile time to empty, and a
+  paired comparison of the two policies from the same starts.
 """
 
 from __future__ import annotations
@@ -60,6 +63,11 @@ INITIAL_POSITIONS = (
 BOX_MASS = 0.5
 BOX_COM = (0.0, -0.002064978, 0.020110132)
 STANDOFF = 0.04
+#: Ball mass (kg), as in the ``ball`` model.
+BALL_MASS = 0.05
+#: Noise standard deviations within which a ball near the centre reads like no ball
+#: (see :func:`centre_radius`).
+CENTRE_K_SIGMA = 3.0
 
 # Paper's numbers for report.md (qualitative where the paper gives no number).
 PAPER = {
@@ -93,6 +101,7 @@ class Config:
         n_states: HMM states on all positions; ``n_states_subset`` on ``subset_positions``.
         time_limit_s: Closed-loop time limit per trial.
         random_seed: Seed of the random initial positions (shared by both policies).
+        n_centre: Closed-loop starts drawn in the centre disc (:func:`centre_position`).
         fit_seed: Seed of hmmlearn's initialisation.
     """
 
@@ -118,11 +127,12 @@ class Config:
     random_seed: int = 2012
     fit_seed: int = 0
     trained_closed_loop: tuple[int, ...] = tuple(range(1, 11))
+    n_centre: int = 20
 
     @classmethod
     def quick(cls) -> Config:
         return cls(positions=(1, 2, 3, 4, 5, 8), demos_per_position=2, time_limit_s=10.0,
-                   demo_time_limit_s=8.0, trained_closed_loop=(3,))
+                   demo_time_limit_s=8.0, trained_closed_loop=(3,), n_centre=2)
 
     def __post_init__(self):
         if not 0 < self.time_step_s <= 0.005:
@@ -135,6 +145,8 @@ class Config:
                                  f"got {p}")
         if not self.time_limit_s > 0:
             raise ValueError(f"time_limit_s must be > 0, got {self.time_limit_s}")
+        if self.n_centre < 0:
+            raise ValueError(f"n_centre must be >= 0, got {self.n_centre}")
 
 
 @dataclass
@@ -499,6 +511,45 @@ def random_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     return out
 
 
+def centre_radius(config: Config) -> float:
+    """Radius (m) of the floor-centre disc where a resting ball reads like no ball.
+
+    A ball of mass ``m`` resting at ``r`` from the floor centre (on the sensor axis) loads
+    the level box with a torque of magnitude ``m g r`` (``Tx = m g y``, ``Ty = -m g x``);
+    with the ball gone the compensated torques read zero plus noise. The policy decides
+    whether to move on its first readings, and the low-pass filter is initialised on the
+    first raw sample (:class:`ButterworthLowPass`), so these carry the sensor's own per-
+    sample noise ``noise_torque`` (the filtered steady-state noise, about 0.1 of it, is
+    reached only after ~0.1 s). The disc is where the ball's torque is within
+    :data:`CENTRE_K_SIGMA` of those standard deviations of the "ball gone" reading:
+    ``r = k noise_torque / (m g)`` -- 12.2 mm for 2e-3 N m, 50 g and k = 3.
+    """
+    from lfd_drake.systems.container import _G
+
+    return CENTRE_K_SIGMA * config.noise_torque / (BALL_MASS * _G)
+
+
+def centre_position(config: Config, index: int) -> np.ndarray:
+    """Centre start ``index``: uniform in the disc of :func:`centre_radius` at the centre.
+
+    Seeded by ``(random_seed, 1, index)``, a stream separate from :func:`random_position`.
+    """
+    from lfd_drake.learning.random import make_rng
+
+    rng = make_rng(config.random_seed, 1, index)
+    r = centre_radius(config) * np.sqrt(rng.uniform())
+    phi = rng.uniform(0.0, 2 * np.pi)
+    return np.array([r * np.cos(phi), r * np.sin(phi)])
+
+
+def centre_trial(config: Config, models, trial_id: int, seed: int) -> dict:
+    """Closed loop from centre start ``trial_id // 2``; ids alternate GMRa, GMR."""
+    driver = ("gmra", "gmr")[trial_id % 2]
+    out = _closed_loop(config, models, driver, centre_position(config, trial_id // 2), seed)
+    out["centre_index"] = trial_id // 2
+    return out
+
+
 def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """One trial: the GMRa policy from random position ``trial_id``."""
     return _closed_loop(config, models, "gmra", random_position(config, trial_id), seed)
@@ -727,15 +778,18 @@ def figure_success(metrics: dict, path: Path):
     import matplotlib.pyplot as plt
 
     sr = metrics["success_rate"]
-    labels = ["trained", "random"]
-    fig, ax = plt.subplots(figsize=(5, 3.2))
-    xs = np.arange(2)
-    ax.bar(xs - 0.18, [sr[k]["gmra"] for k in labels], 0.35, label="HMM/GMRa")
-    ax.bar(xs + 0.18, [sr[k]["gmr"] for k in labels], 0.35, label="GMM/GMR")
+    labels = [k for k in ("trained", "random", "centre") if sr.get(k, {}).get("gmra")
+              is not None or sr.get(k, {}).get("gmr") is not None]
+    fig, ax = plt.subplots(figsize=(5.5, 3.2))
+    xs = np.arange(len(labels))
+    val = lambda v: np.nan if v is None else v  # noqa: E731
+    ax.bar(xs - 0.18, [val(sr[k]["gmra"]) for k in labels], 0.35, label="HMM/GMRa")
+    ax.bar(xs + 0.18, [val(sr[k]["gmr"]) for k in labels], 0.35, label="GMM/GMR")
     ax.set_xticks(xs, labels)
-    ax.set_ylim(0, 1.05)
+    ax.set_ylim(0, 1.25)
+    ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel("success rate")
-    ax.legend()
+    ax.legend(loc="upper center", ncol=2, fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -814,6 +868,42 @@ def _mean_time(rows, driver):
     return float(np.mean(t)) if t else None
 
 
+def _censored_time(row, time_limit_s: float) -> float:
+    """Time to empty, a failure counting as the time limit (a lower bound on its time)."""
+    return float(row["time_to_empty_s"]) if row["success"] else float(time_limit_s)
+
+
+def time_quantiles(rows, driver, time_limit_s: float) -> dict | None:
+    """Median and 90th percentile of the time to empty over all runs of ``driver``.
+
+    Failures count as ``time_limit_s`` (censored), so a slow tail is not hidden by
+    dropping the runs that never emptied the box.
+    """
+    t = [_censored_time(r, time_limit_s) for r in rows if r["driver"] == driver]
+    if not t:
+        return None
+    return {"median": float(np.median(t)), "p90": float(np.percentile(t, 90)),
+            "n": len(t)}
+
+
+def paired_comparison(rows, key: str, time_limit_s: float) -> dict | None:
+    """GMRa vs GMR from the same starts (rows sharing ``row[key]``), failures censored.
+
+    Returns the number of starts where each policy emptied the box sooner, ties (equal
+    within 1 ms; exits are detected on a 20 ms grid), and the median and mean of
+    ``t_gmra - t_gmr`` (negative: GMRa faster).
+    """
+    by = {}
+    for r in rows:
+        by.setdefault(r[key], {})[r["driver"]] = _censored_time(r, time_limit_s)
+    d = np.array([v["gmra"] - v["gmr"] for v in by.values() if "gmra" in v and "gmr" in v])
+    if d.size == 0:
+        return None
+    return {"n_pairs": int(d.size), "gmra_faster": int(np.sum(d < -1e-3)),
+            "gmr_faster": int(np.sum(d > 1e-3)), "ties": int(np.sum(np.abs(d) <= 1e-3)),
+            "median_diff_s": float(np.median(d)), "mean_diff_s": float(np.mean(d))}
+
+
 def evaluate(config: Config, models: ContainerModels, ctx):
     """LOO synthesis, closed loop from trained and random positions, figures, tables."""
     from lfd_drake.eval.report import Report
@@ -825,8 +915,14 @@ def evaluate(config: Config, models: ContainerModels, ctx):
                       models=models, desc="closed loop (trained)", seed_offset=1)
     rand = ctx.run(random_trial, config, 2 * n_random, models=models,
                    desc="closed loop (random)", seed_offset=2)
+    centre = ctx.run(centre_trial, config, 2 * config.n_centre, models=models,
+                     desc="closed loop (centre)", seed_offset=3) if config.n_centre else []
     tr = [o.metrics for o in trained if o.ok]
     rr = [o.metrics for o in rand if o.ok]
+    cr = [o.metrics for o in centre if o.ok]
+    conds = {"trained": (tr, "position_id"), "random": (rr, "random_index"),
+             "centre": (cr, "centre_index")}
+    lim = config.time_limit_s
     steps = policy_step_us(models)
     pair = multivalued_analysis(models)
     metrics = _model_metrics(models)
@@ -836,9 +932,21 @@ def evaluate(config: Config, models: ContainerModels, ctx):
                                   "gmr": loo["smooth_gmr"]},
         "loo_per_position": loo["per_position"],
         "success_rate": {"trained": {"gmra": _rate(tr, "gmra"), "gmr": _rate(tr, "gmr")},
-                         "random": {"gmra": _rate(rr, "gmra"), "gmr": _rate(rr, "gmr")}},
+                         "random": {"gmra": _rate(rr, "gmra"), "gmr": _rate(rr, "gmr")},
+                         "centre": {"gmra": _rate(cr, "gmra"), "gmr": _rate(cr, "gmr")}},
         "mean_time_to_empty_s": {"gmra": _mean_time(tr + rr, "gmra"),
                                  "gmr": _mean_time(tr + rr, "gmr")},
+        "mean_time_to_empty_s_by_condition": {
+            c: {d: _mean_time(rows, d) for d in ("gmra", "gmr")}
+            for c, (rows, _) in conds.items()},
+        "time_to_empty_s_quantiles": {
+            c: {d: time_quantiles(rows, d, lim) for d in ("gmra", "gmr")}
+            for c, (rows, _) in conds.items()},
+        "paired_time_to_empty": {c: paired_comparison(rows, key, lim)
+                                 for c, (rows, key) in conds.items()},
+        "centre_disc": {"radius_m": centre_radius(config), "k_sigma": CENTRE_K_SIGMA,
+                        "noise_torque_n_m": config.noise_torque, "ball_mass_kg": BALL_MASS,
+                        "n_starts": config.n_centre},
         "spill_rate": {d: float(np.mean([r["spilled"] for r in tr + rr if r["driver"] == d]))
                        if tr + rr else None for d in ("gmra", "gmr")},
         "policy_step_us": steps["gmra"],
@@ -850,6 +958,7 @@ def evaluate(config: Config, models: ContainerModels, ctx):
         "multivalued": pair,
         "trials_trained": tr,
         "trials_random": rr,
+        "trials_centre": cr,
     })
     figs = []
     figure_mi(models, out / "mi_scores.png")
@@ -870,7 +979,7 @@ def evaluate(config: Config, models: ContainerModels, ctx):
     figs.append("success_rates.png")
     metrics["model_files"] = save_models(models, out)
     return Report(metrics=metrics, markdown=_markdown(config, metrics), figures=figs,
-                  outcomes=trained + rand)
+                  outcomes=trained + rand + centre)
 
 
 def _fmt(v, spec=".3f"):
@@ -896,7 +1005,31 @@ def _markdown(config: Config, m: dict) -> str:
         "not given |",
         f"| spilled over a wall | {pct(spill['gmra'])} | {pct(spill['gmr'])} | — |",
     ]
+    cd = m["centre_disc"]
+    if sr.get("centre", {}).get("gmra") is not None:
+        rows.insert(2, f"| centre disc (r ≤ {1e3 * cd['radius_m']:.1f} mm, "
+                       f"{cd['n_starts']} starts) | {pct(sr['centre']['gmra'])} | "
+                       f"{pct(sr['centre']['gmr'])} | T ≈ 0 is ambiguous (footnote 3) |")
     closed = "\n".join(rows)
+    by = m["mean_time_to_empty_s_by_condition"]
+    qs = m["time_to_empty_s_quantiles"]
+    pr = m["paired_time_to_empty"]
+    q = lambda v, k: _fmt(None if v is None else v[k], ".2f")  # noqa: E731
+    trows = []
+    for c in ("trained", "random", "centre"):
+        p_ = pr.get(c)
+        if qs[c]["gmra"] is None and qs[c]["gmr"] is None:
+            continue
+        pair_s = ("—" if p_ is None else
+                  f"{p_['gmra_faster']} / {p_['gmr_faster']} / {p_['ties']} | "
+                  f"{p_['median_diff_s']:+.2f}")
+        if p_ is None:
+            pair_s += " | —"
+        trows.append(
+            f"| {c} | {_fmt(by[c]['gmra'], '.2f')} / {_fmt(by[c]['gmr'], '.2f')} | "
+            f"{q(qs[c]['gmra'], 'median')} / {q(qs[c]['gmr'], 'median')} | "
+            f"{q(qs[c]['gmra'], 'p90')} / {q(qs[c]['gmr'], 'p90')} | {pair_s} |")
+    times = "\n".join(trows)
     rtf = _fmt(m["closed_loop_real_time_factor"], ".2f")
     return f"""## What to imitate
 
@@ -934,6 +1067,17 @@ suffices; the difference is what temporal context can add).
 | start | HMM/GMRa | GMM/GMR | paper (HMM/GMRa) |
 |---|---|---|---|
 {closed}
+
+Time to empty per start condition, GMRa / GMR (mean over successes; median and 90th
+percentile over all runs, a failure counting as the {config.time_limit_s:.0f} s limit).
+Paired: the same start run by both policies; starts where GMRa / GMR was faster / ties, and
+the median of t_GMRa − t_GMR (negative: GMRa faster). The centre disc is where the ball's
+torque m g r is within {cd['k_sigma']:.0f} noise standard deviations
+({cd['noise_torque_n_m']:.0e} N m) of the "ball gone" reading.
+
+| start | mean (s) | median (s) | 90th pct (s) | GMRa / GMR faster / ties | median Δt (s) |
+|---|---|---|---|---|---|
+{times}
 
 Policy tick (online forward + eq. (8)): {m['policy_step_us']:.1f} µs; GMR tick
 {m['gmr_step_us']:.1f} µs. Closed-loop real-time factor {rtf}.

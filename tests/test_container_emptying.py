@@ -545,3 +545,77 @@ def test_saved_policy_files_load_back_without_pickle(small_models, tmp_path):
         assert "__header__" in data.files
     feats = json.loads((tmp_path / "features.json").read_text())
     assert feats["selected"] == small_models.selected.tolist()
+
+
+def test_centre_starts_lie_in_the_derived_disc_and_are_seeded():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from lfd_drake.systems.models import add_model
+
+    plant = MultibodyPlant(0.0)
+    inst = add_model(plant, "ball")
+    plant.Finalize()
+    assert plant.GetBodyByName("ball", inst).default_mass() == pytest.approx(ce.BALL_MASS)
+    cfg = ce.Config()
+    r = ce.centre_radius(cfg)
+    # the ball's torque m g r equals k noise standard deviations at the rim
+    assert ce.BALL_MASS * G * r == pytest.approx(ce.CENTRE_K_SIGMA * cfg.noise_torque)
+    assert r == pytest.approx(0.01223, abs=1e-5)
+    xy = np.array([ce.centre_position(cfg, i) for i in range(400)])
+    rad = np.linalg.norm(xy, axis=1)
+    assert np.all(rad <= r + 1e-12)
+    # uniform in the disc: P(r < R/2) = 1/4, every quadrant visited
+    assert 0.18 < np.mean(rad < r / 2) < 0.32
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            assert np.sum((np.sign(xy[:, 0]) == sx) & (np.sign(xy[:, 1]) == sy)) > 60
+    np.testing.assert_array_equal(ce.centre_position(cfg, 7), ce.centre_position(cfg, 7))
+    assert not np.allclose(ce.centre_position(cfg, 7), ce.centre_position(cfg, 8))
+    other = ce.Config(random_seed=cfg.random_seed + 1)
+    assert not np.allclose(ce.centre_position(cfg, 7), ce.centre_position(other, 7))
+    with pytest.raises(ValueError, match="n_centre"):
+        ce.Config(n_centre=-1)
+
+
+def test_time_quantiles_and_paired_comparison_count_failures_at_the_limit():
+    rows = []
+    for i, (ta, tb) in enumerate([(1.0, 2.0), (1.5, 1.0), (3.0, 3.0), (None, 2.5)]):
+        rows.append({"driver": "gmra", "k": i, "success": ta is not None,
+                     "time_to_empty_s": ta})
+        rows.append({"driver": "gmr", "k": i, "success": True, "time_to_empty_s": tb})
+    q = ce.time_quantiles(rows, "gmra", 10.0)
+    assert q["n"] == 4
+    assert q["median"] == pytest.approx(2.25)      # of 1.0, 1.5, 3.0, 10.0
+    assert q["p90"] == pytest.approx(3.0 + 0.7 * 7.0)
+    p = ce.paired_comparison(rows, "k", 10.0)     # diffs -1.0, +0.5, 0, +7.5
+    assert (p["n_pairs"], p["gmra_faster"], p["gmr_faster"], p["ties"]) == (4, 1, 2, 1)
+    assert p["median_diff_s"] == pytest.approx(0.25)
+    assert ce.time_quantiles(rows, "teacher", 10.0) is None
+    assert ce.paired_comparison(rows[::2], "k", 10.0) is None  # GMRa rows only
+
+
+def test_quick_evaluation_reports_the_centre_condition(small_config, small_models, tmp_path):
+    from dataclasses import replace
+
+    from lfd_drake.eval.report import EvalContext
+
+    cfg = replace(small_config, n_centre=1)
+    ctx = EvalContext(seed=0, n_trials=1, out_dir=tmp_path, progress=False)
+    rep = ce.evaluate(cfg, small_models, ctx)
+    m = rep.metrics
+    for cond in ("trained", "random", "centre"):
+        for d in ("gmra", "gmr"):
+            assert 0.0 <= m["success_rate"][cond][d] <= 1.0
+            t = m["mean_time_to_empty_s_by_condition"][cond][d]
+            assert t is None or 0.0 < t <= cfg.time_limit_s
+            qd = m["time_to_empty_s_quantiles"][cond][d]
+            assert 0.0 < qd["median"] <= qd["p90"] <= cfg.time_limit_s
+        pc = m["paired_time_to_empty"][cond]
+        assert pc["gmra_faster"] + pc["gmr_faster"] + pc["ties"] == pc["n_pairs"]
+    assert m["paired_time_to_empty"]["centre"]["n_pairs"] == 1
+    assert len(m["trials_centre"]) == 2
+    for row in m["trials_centre"]:
+        assert np.hypot(*row["start_xy"]) <= m["centre_disc"]["radius_m"]
+    assert set(m["mean_time_to_empty_s"]) == {"gmra", "gmr"}  # unchanged key
+    assert "centre disc" in rep.markdown and "90th" in rep.markdown
+    assert (tmp_path / "success_rates.png").stat().st_size > 1000
