@@ -7,7 +7,8 @@ HRI states, P = 4 object states, F = 30). Input: 16-D features and object states
 random walk around the demonstration's feature statistics. Compared per tick:
 
 * ``PaHMM.step`` (anchored scoring: one forward/Viterbi step per model bank, the window
-  score from a ring buffer; decision layer; response lookup);
+  score from a ring buffer; the one-state rest model of both layers; decision layer;
+  response lookup), and the same without the rest model (``use_rest=False``);
 * the sliding-window variant (``anchored=False``: F staggered filters advanced together);
 * hmmlearn: for each behaviour, ``GaussianHMM.score`` of the last F feature frames and
   ``CategoricalHMM.score`` of the last F object states (what eq. (5) needs each tick
@@ -57,7 +58,9 @@ def main(argv=None) -> int:
         O = rng.integers(0, 4, T)
         rows = []
         for label, model in (("PaHMM.step, anchored (default)", pa),
-                             ("PaHMM.step, sliding window", pa.with_settings(anchored=False))):
+                             ("PaHMM.step, sliding window", pa.with_settings(anchored=False)),
+                             ("PaHMM.step, anchored, no rest model",
+                              pa.with_settings(use_rest=False))):
             model.reset()
             for t in range(min(F, T)):  # warm up
                 model.step(X[t], int(O[t]))
@@ -75,11 +78,12 @@ def main(argv=None) -> int:
             gs[int(np.argmax(ll))].decode(zs[a:t + 1])
         rows.append(("hmmlearn score x 2M + decode per tick", (time.perf_counter() - start)
                      / T * 1e6))
+    hm = rows[-1][1]
     print(f"recogniser per tick, M = {pa.n_behaviours}, N = {pa.n_states}, F = {F}, "
           f"{T} ticks (BLAS 1 thread):")
     for label, us in rows:
         print(f"  {label:40s} {us:9.1f} us/tick")
-    print(f"  speed-up of PaHMM.step over hmmlearn re-scoring: {rows[2][1] / rows[0][1]:.1f}x")
+    print(f"  speed-up of PaHMM.step over hmmlearn re-scoring: {hm / rows[0][1]:.1f}x")
     return 0
 
 

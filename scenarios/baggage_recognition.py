@@ -20,11 +20,17 @@ top to bottom:
   (segmentation by return to rest, N = 20 left-right Gaussian HMMs, categorical object HMMs,
   per-state responses), running online in
   :class:`~lfd_drake.systems.baggage.PaHMMRecognizer`; baselines HRIHMM (joints only) and
-  HOHMM (joints and object distances in one Gaussian HMM) learned from the same segments.
+  HOHMM (joints and the one-hot object state, the PaHMM's own two inputs, in one Gaussian
+  HMM) learned from the same segments, plus ``hohmm_distances`` (joints and the continuous
+  object-to-torso distances in one Gaussian HMM) as an informative extra. Every model also
+  learns a rest hypothesis from the demonstration's frames where the user is at rest;
+  *none* is "rest wins" (``Config.rest_model``; see
+  :func:`~lfd_drake.learning.pahmm.decide`).
 * **metric** (``evaluate``, Sec. IV.E): per-tick predictions over every individual
   cooperative behaviour of 5 participants x 3 locations, on the ticks where the user has
   left the rest pose (:func:`user_moving`), as confusion matrices (row = predicted, column =
-  actual) for PaHMM, HOHMM and HRIHMM on the same recordings; the same over all ticks of
+  actual) for PaHMM, HOHMM and HRIHMM (and ``hohmm_distances``) on the same recordings;
+  the same over all ticks of
   the scripted intervals and with one vote per behaviour instance; sweeps of gamma, the
   window F and the tracking-noise level.
 """
@@ -47,7 +53,17 @@ QUICK_TRIALS = 3  # one participant at the three locations
 
 COOPERATIVE = ("take", "give", "wave")
 ROWS = ("take", "give", "wave", "none")
-MODELS = ("pahmm", "hohmm", "hrihmm")
+#: Models of Table III (PaHMM, HOHMM on the PaHMM's inputs, HRIHMM).
+TABLE_MODELS = ("pahmm", "hohmm", "hrihmm")
+#: Everything scored: Table III's models and HOHMM fed the continuous object-to-torso
+#: distances instead of the object state (more information than the PaHMM gets).
+MODELS = (*TABLE_MODELS, "hohmm_distances")
+LABELS = {"pahmm": "PAHMM", "hohmm": "HOHMM", "hrihmm": "HRIHMM",
+          "hohmm_distances": "HOHMM (distances)"}
+#: The single-layer Gaussian HMMs with object inputs.
+SINGLE_LAYER = ("hohmm", "hohmm_distances")
+#: Scorings besides the main one (see :func:`_score_clips`).
+OTHER_SCORINGS = ("interval", "instances", "argmax", "threshold")
 #: Table III of the paper, rows take/give/wave/none, columns actual take/give/wave (%).
 PAPER_CONFUSION = {
     "pahmm": [[83, 0, 0], [0, 100, 0], [17, 0, 100], [0, 0, 0]],
@@ -71,7 +87,10 @@ class Config:
         rest_tol: Rest tolerance (rad) of the segmentation; the same test marks the ticks
             of a participant's behaviour where the user has left rest (the scored ticks,
             see :func:`user_moving`).
-        none_threshold: Confidence below which the decision is *none*.
+        none_threshold: Confidence below which the decision is *none* when there is no rest
+            model (the "threshold" scoring; with a rest model *none* is rest winning).
+        rest_model: Learn and use the rest hypothesis (all models, both layers) from the
+            demonstration's frames where the user is at rest.
         heights_m: The participants' heights.
         locations: Participant positions (x, y) in front of Baxter (facing it).
         noise_scale: Tracker noise multiplier of the main experiment.
@@ -89,6 +108,7 @@ class Config:
     min_covar: float = 0.05
     rest_tol: float = 0.25
     none_threshold: float = 0.5
+    rest_model: bool = True
     heights_m: tuple[float, ...] = (1.62, 1.68, 1.74, 1.80, 1.88)
     locations: tuple[tuple[float, float], ...] = ((1.3, 0.35), (1.2, 0.0), (1.3, -0.35))
     noise_scale: float = 1.0
@@ -260,10 +280,14 @@ def _demonstration(config: Config, seed: int):
 
 
 def teach(config: Config, seed: int, progress: bool = True) -> dict:
-    """Simulates the single two-teacher demonstration and fits PaHMM, HOHMM and HRIHMM."""
+    """Simulates the single two-teacher demonstration and fits PaHMM, HOHMM and HRIHMM.
+
+    HOHMM gets the PaHMM's two inputs (joint features, object state one-hot) in one vector;
+    ``hohmm_distances`` the joint features and the object-to-torso distances.
+    """
     from tqdm.auto import tqdm
 
-    from lfd_drake.learning.pahmm import PaHMM, SingleLayerHMM, hohmm_features
+    from lfd_drake.learning.pahmm import PaHMM, SingleLayerHMM, single_layer_observations
 
     bar = tqdm(total=3, desc=f"{NAME} teach", disable=not progress, leave=False)
     demo, script, _ = _demonstration(config, seed)
@@ -271,20 +295,27 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
     pahmm, details = PaHMM.fit(demo, config.n_states, config.n_object_states,
                                gamma=config.gamma, window=config.window,
                                min_covar=config.min_covar, rest_tol=config.rest_tol,
-                               seed=seed, return_details=True)
+                               seed=seed, return_details=True, rest_model=config.rest_model)
     pahmm = pahmm.with_settings(none_threshold=config.none_threshold)
     bar.update()
-    ho_segments = [hohmm_features(f, d) for f, d in zip(details["features"],
-                                                         details["object_distances"],
-                                                         strict=True)]
-    hohmm = SingleLayerHMM.fit(pahmm.names, ho_segments, pahmm.cooperative, config.n_states,
-                               config.min_covar, config.window, seed=seed, label="hohmm")
-    hohmm = hohmm.with_settings(none_threshold=config.none_threshold)
+    single = {}
+    for key, inp in (("hohmm", "state"), ("hohmm_distances", "distances")):
+        segs = [single_layer_observations(inp, f, o, d, pahmm.observe_none)
+                for f, o, d in zip(details["features"], details["object_states"],
+                                   details["object_distances"], strict=True)]
+        rest = single_layer_observations(
+            inp, details["rest_features"], details["rest_object_states"],
+            details["rest_object_distances"], pahmm.observe_none) if config.rest_model else None
+        single[key] = SingleLayerHMM.fit(
+            pahmm.names, segs, pahmm.cooperative, config.n_states, config.min_covar,
+            config.window, seed=seed, label=key, object_input=inp,
+            observe_none=pahmm.observe_none, rest=rest).with_settings(
+                none_threshold=config.none_threshold)
     hrihmm = SingleLayerHMM.from_pahmm(pahmm)
     bar.update()
     bar.close()
     fps = 30.0
-    return {"pahmm": pahmm, "hohmm": hohmm, "hrihmm": hrihmm,
+    return {"pahmm": pahmm, **single, "hrihmm": hrihmm,
             "segments_s": [(a / fps, b / fps) for a, b in details["segments"]],
             "script_behaviours": script.behaviours,
             "cooperative": pahmm.cooperative.tolist(),
@@ -338,13 +369,25 @@ def user_moving(true_skeleton, rest_tol: float = 0.25, latency: int = 2) -> np.n
     return np.concatenate([np.zeros(latency, dtype=bool), away])[:len(away)]
 
 
-def _decide_series(ll_h, n_h, ll_o, n_o, gamma, cand, min_obs, thr, dim):
-    from lfd_drake.learning.pahmm import decide
+def _decide_series(ll_h, n_h, ll_o, n_o, gamma, cand, min_obs, thr, dim, rest_h=None,
+                   rest_o=None):
+    """Decisions over a clip: :func:`decide`, or with the rest hypothesis
+    (:func:`decide_with_rest`) when ``rest_h`` (and, with an object layer, ``rest_o``) are
+    the rest model's window log-likelihoods."""
+    from lfd_drake.learning.pahmm import decide, decide_with_rest
 
-    return np.array([decide(ll_h[t], int(n_h[t]), None if ll_o is None else ll_o[t],
-                            0 if n_o is None else int(n_o[t]), gamma, candidates=cand,
-                            min_observed=min_obs, none_threshold=thr, dim_hri=dim)[0]
-                     for t in range(len(ll_h))])
+    kw = {"candidates": cand, "min_observed": min_obs, "none_threshold": thr,
+          "dim_hri": dim}
+    out = []
+    for t in range(len(ll_h)):
+        lo = None if ll_o is None else ll_o[t]
+        no = 0 if n_o is None else int(n_o[t])
+        if rest_h is None:
+            out.append(decide(ll_h[t], int(n_h[t]), lo, no, gamma, **kw)[0])
+        else:
+            out.append(decide_with_rest(ll_h[t], int(n_h[t]), lo, no, gamma, rest_h[t],
+                                        None if rest_o is None else rest_o[t], **kw)[0])
+    return np.array(out)
 
 
 def _count(pred, actual: str, names, counts: np.ndarray, skip: int, mask=None) -> None:
@@ -372,43 +415,51 @@ def _score_clips(models, clips, feats, obj, dist, gammas, window, moving=None,
     Only ticks where ``moving`` (:func:`user_moving`) is set are counted; ``"interval"``
     holds the same counts over every tick of the scripted intervals (no mask) and
     ``"instances"`` one count per behaviour instance (:func:`_vote` over the scored ticks).
-    With ``argmax``, ``"argmax"`` holds the scored-tick counts of the bare argmax of the
-    decision layer (no confidence threshold, *none* only when every model abstains).
+    The main decision uses the models' rest hypothesis when they have one (*none* = rest
+    wins, see :func:`~lfd_drake.learning.pahmm.decide`). With ``argmax``, ``"argmax"``
+    holds the scored-tick counts of the bare argmax over the behaviours (no rest model, no
+    confidence threshold, *none* only when every model abstains) and ``"threshold"`` those
+    of the decision without rest model, *none* below the confidence ``none_threshold``.
     """
-    from lfd_drake.learning.pahmm import hohmm_features
-
     pa = models["pahmm"].with_settings(window=window)
-    ho = models["hohmm"].with_settings(window=window)
+    single = {k: models[k].with_settings(window=window) for k in SINGLE_LAYER}
     names = pa.names
     cand = pa.cooperative
     skip = pa.min_observed - 1
 
     def empty():
-        return {"pahmm": {g: np.zeros((4, 3)) for g in gammas}, "hohmm": np.zeros((4, 3)),
-                "hrihmm": np.zeros((4, 3))}
+        return {"pahmm": {g: np.zeros((4, 3)) for g in gammas},
+                **{m: np.zeros((4, 3)) for m in MODELS if m != "pahmm"}}
 
-    out, full, inst, amax = empty(), empty(), empty(), empty()
+    out, full, inst, amax, thr_only = empty(), empty(), empty(), empty(), empty()
     for name, a, b in clips:
         mask = None if moving is None else moving[a:b]
         ws = pa.window_scores(feats[a:b], obj[a:b])
         preds = {}
-        hs = ho.window_scores(hohmm_features(feats[a:b], dist[a:b]))
+        hs = {k: sl.window_scores(sl.observations(feats[a:b], obj[a:b], dist[a:b]))
+              for k, sl in single.items()}
 
-        def series(m, g, thr, ws=ws, hs=hs):
-            if m == "hohmm":
-                return _decide_series(hs["ll"], hs["n"], None, None, 0.0, cand,
-                                      ho.min_observed, thr, ho.n_features)
+        def series(m, g, thr, rest=True, ws=ws, hs=hs):
+            if m in single:
+                h = hs[m]
+                return _decide_series(h["ll"], h["n"], None, None, 0.0, cand,
+                                      single[m].min_observed, thr, single[m].n_features,
+                                      h.get("ll_rest") if rest else None)
             obj_ll = (None, None) if m == "hrihmm" else (ws["ll_obj"], ws["n_obj"])
+            rest_ll = (ws.get("ll_rest_hri"), None if m == "hrihmm" else
+                       ws.get("ll_rest_obj")) if rest else (None, None)
             return _decide_series(ws["ll_hri"], ws["n_hri"], *obj_ll, g or 0.0, cand,
-                                  pa.min_observed, thr, pa.means.shape[2])
+                                  pa.min_observed, thr, pa.means.shape[2], *rest_ll)
 
-        keys = [("pahmm", g) for g in gammas] + [("hrihmm", None), ("hohmm", None)]
+        keys = [("pahmm", g) for g in gammas] + [(m, None) for m in MODELS if m != "pahmm"]
         for m, g in keys:
-            preds[(m, g)] = series(m, g, ho.none_threshold if m == "hohmm"
-                                   else pa.none_threshold)
+            thr = single[m].none_threshold if m in single else pa.none_threshold
+            preds[(m, g)] = series(m, g, thr)
             if argmax:
-                _count(series(m, g, 0.0), name, names,
-                       amax[m][g] if g is not None else amax[m], skip, mask)
+                for dst, pred in ((amax, series(m, g, 0.0, rest=False)),
+                                  (thr_only, series(m, g, thr, rest=False))):
+                    _count(pred, name, names, dst[m][g] if g is not None else dst[m], skip,
+                           mask)
         for (m, g), pred in preds.items():
             for dst, msk in ((out, mask), (full, None)):
                 _count(pred, name, names, dst[m][g] if g is not None else dst[m], skip, msk)
@@ -416,8 +467,13 @@ def _score_clips(models, clips, feats, obj, dist, gammas, window, moving=None,
                 _vote(pred, names, skip, mask), COOPERATIVE.index(name)] += 1
     out["interval"], out["instances"] = full, inst
     if argmax:
-        out["argmax"] = amax
+        out["argmax"], out["threshold"] = amax, thr_only
     return out
+
+
+def _at_gamma(counts: dict, gamma: float) -> dict:
+    """The per-model counts of :func:`_score_clips` with the PaHMM at ``gamma``."""
+    return {m: counts[m][gamma] if m == "pahmm" else counts[m] for m in MODELS}
 
 
 def _offline_features(true_skel, bag_p, errors_scale, seed):
@@ -483,8 +539,7 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     for lvl in config.noise_sweep:
         f2, o2, d2 = _offline_features(true_skel, bag_p, lvl, seed)
         res = _score_clips(models, clips, f2, o2, d2, [config.gamma], config.window, moving)
-        noise[lvl] = {"pahmm": res["pahmm"][config.gamma], "hohmm": res["hohmm"],
-                      "hrihmm": res["hrihmm"]}
+        noise[lvl] = _at_gamma(res, config.gamma)
     # Per-tick cost of the recogniser (pure step, M behaviours, N states, window F).
     pa = models["pahmm"]
     pa.reset()
@@ -496,15 +551,11 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     online = logs["behaviour"][:, 0].astype(int)
     return {
         **info,
-        "confusion": {"pahmm": main["pahmm"][config.gamma], "hohmm": main["hohmm"],
-                      "hrihmm": main["hrihmm"]},
-        **{f"confusion_{k}": {"pahmm": main[k]["pahmm"][config.gamma],
-                              "hohmm": main[k]["hohmm"], "hrihmm": main[k]["hrihmm"]}
-           for k in ("interval", "instances", "argmax")},
+        "confusion": _at_gamma(main, config.gamma),
+        **{f"confusion_{k}": _at_gamma(main[k], config.gamma)
+           for k in OTHER_SCORINGS},
         "gamma_sweep": {str(g): main["pahmm"][g] for g in gammas},
-        "window_sweep": {str(w): {"pahmm": by_window[w]["pahmm"][config.gamma],
-                                  "hohmm": by_window[w]["hohmm"],
-                                  "hrihmm": by_window[w]["hrihmm"]} for w in windows},
+        "window_sweep": {str(w): _at_gamma(by_window[w], config.gamma) for w in windows},
         "noise_sweep": {str(k): v for k, v in noise.items()},
         "recognizer_step_us": step_us,
         "online_recognised": sorted({pa.names[b] for b in online if b >= 0}),
@@ -618,7 +669,7 @@ def evaluate(config: Config, models, ctx):
     metrics["confusion"] = {m: (_percent(c) / 100.0).tolist() for m, c in conf.items()}
     # The same over every tick of the scripted intervals (rest ticks included) and with one
     # vote per behaviour instance.
-    for k in ("interval", "instances", "argmax"):
+    for k in OTHER_SCORINGS:
         ck = {m: np.sum([np.asarray(r[f"confusion_{k}"][m]) for r in ok], axis=0)
               for m in MODELS}
         metrics[f"confusion_{k}"] = {m: (_percent(c) / 100.0).tolist() for m, c in ck.items()}
@@ -679,9 +730,14 @@ def _markdown(config: Config, metrics: dict) -> str:
     for m in MODELS:
         ours = 100.0 * np.asarray(metrics["confusion"][m])
         for i, row in enumerate(ROWS):
-            lines.append(f"| {m.upper() if i == 0 else ''} | {row} | "
+            paper = [f"{v}%" for v in PAPER_CONFUSION[m][i]] if m in PAPER_CONFUSION \
+                else ["—"] * 3
+            lines.append(f"| {LABELS[m] if i == 0 else ''} | {row} | "
                          + " | ".join(f"{v:.0f}%" for v in ours[i]) + " | "
-                         + " | ".join(f"{v}%" for v in PAPER_CONFUSION[m][i]) + " |")
+                         + " | ".join(paper) + " |")
+    lines += ["", "HOHMM: joint features and the one-hot object state (the PaHMM's own inputs) "
+              "in one Gaussian HMM; HOHMM (distances): joint features and the continuous "
+              "object-to-torso distances (more information than the PaHMM gets)."]
     if "pahmm_calibrated" in metrics["confusion"]:
         g = metrics["gamma_calibration"]["gamma"]
         ours = 100.0 * np.asarray(metrics["confusion"]["pahmm_calibrated"])
@@ -691,25 +747,34 @@ def _markdown(config: Config, metrics: dict) -> str:
                   "| predicted | take | give | wave |", "|---|---|---|---|"]
         for i, row in enumerate(ROWS):
             lines.append(f"| {row} | " + " | ".join(f"{v:.0f}%" for v in ours[i]) + " |")
-    lines += ["", "| model | mean accuracy (ours) | mean accuracy (paper) |", "|---|---|---|"]
+    lines += ["", "| model | take / give / wave (ours) | mean accuracy (ours) | "
+              "mean accuracy (paper) |", "|---|---|---|---|"]
     for m in MODELS:
-        paper = np.mean(np.diag(np.asarray(PAPER_CONFUSION[m])[:3]))
-        lines.append(f"| {m.upper()} | {100 * metrics['accuracy'][m]:.1f}% | {paper:.1f}% |")
+        paper = f"{np.mean(np.diag(np.asarray(PAPER_CONFUSION[m])[:3])):.1f}%" \
+            if m in PAPER_CONFUSION else "—"
+        pb = metrics["per_behaviour_accuracy"][m]
+        lines.append(f"| {LABELS[m]} | " + "/".join(f"{100 * pb[b]:.1f}" for b in COOPERATIVE)
+                     + f" | {100 * metrics['accuracy'][m]:.1f}% | {paper} |")
     if "pahmm_calibrated" in metrics["accuracy"]:
-        lines.append(f"| PAHMM (calibrated gamma) | "
-                     f"{100 * metrics['accuracy']['pahmm_calibrated']:.1f}% | — |")
+        pb = metrics["per_behaviour_accuracy"]["pahmm_calibrated"]
+        lines.append("| PAHMM (calibrated gamma) | "
+                     + "/".join(f"{100 * pb[b]:.1f}" for b in COOPERATIVE)
+                     + f" | {100 * metrics['accuracy']['pahmm_calibrated']:.1f}% | — |")
     lines += ["", "Other scorings (mean accuracy; take / give / wave): every tick of the "
               "scripted intervals (rest ticks included); one majority vote per behaviour "
-              "instance; the bare argmax of the decision layer on the scored ticks (no "
-              "confidence threshold, as the paper's Table III has no *none* predictions):",
-              "", "| model | all interval ticks | per instance | argmax |", "|---|---|---|---|"]
+              "instance; the bare argmax over the behaviours on the scored ticks (no rest "
+              "model, no confidence threshold, as the paper's Table III has no *none* "
+              "predictions); the decision without rest model, *none* below confidence "
+              f"{config.none_threshold}:", "",
+              "| model | all interval ticks | per instance | argmax | no rest model, "
+              "threshold |", "|---|---|---|---|---|"]
     for m in MODELS:
         cells = []
-        for k in ("interval", "instances", "argmax"):
+        for k in OTHER_SCORINGS:
             pb = metrics[f"per_behaviour_accuracy_{k}"][m]
             cells.append(f"{100 * metrics[f'accuracy_{k}'][m]:.1f}% ("
                          + "/".join(f"{100 * pb[b]:.0f}" for b in COOPERATIVE) + ")")
-        lines.append(f"| {m.upper()} | " + " | ".join(cells) + " |")
+        lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
     lines += ["", f"Recogniser cost: {metrics['recognizer_step_us']:.0f} µs per tick "
               f"(M = 4, N = {config.n_states}, F = {config.window}).", "",
               "Sweeps (mean accuracy): gamma " + ", ".join(
@@ -727,7 +792,7 @@ def _evaluate_figures(config: Config, metrics: dict, out_dir: Path) -> list[str]
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
     fig, axes = plt.subplots(2, 3, figsize=(11, 7))
-    for j, m in enumerate(MODELS):
+    for j, m in enumerate(TABLE_MODELS):
         for i, (mat, who) in enumerate(((100 * np.asarray(metrics["confusion"][m]), "ours"),
                                         (np.asarray(PAPER_CONFUSION[m], float), "paper"))):
             ax = axes[i, j]
@@ -749,9 +814,9 @@ def _evaluate_figures(config: Config, metrics: dict, out_dir: Path) -> list[str]
     fig, ax = plt.subplots(figsize=(6, 4))
     g = [float(k) for k in metrics["gamma_sweep"]]
     ax.plot(g, [100 * v for v in metrics["gamma_sweep"].values()], "o-", label="PaHMM")
-    for m in ("hohmm", "hrihmm"):
-        ax.axhline(100 * metrics["accuracy"][m], ls="--", label=m.upper(),
-                   color="tab:orange" if m == "hohmm" else "tab:red")
+    for m, colour in (("hohmm", "tab:orange"), ("hrihmm", "tab:red"),
+                      ("hohmm_distances", "tab:purple")):
+        ax.axhline(100 * metrics["accuracy"][m], ls="--", label=LABELS[m], color=colour)
     ax.axvline(config.gamma, color="gray", lw=0.8)
     ax.set_xlabel("gamma (object-model weight)")
     ax.set_ylabel("mean accuracy (%)")
@@ -766,7 +831,7 @@ def _evaluate_figures(config: Config, metrics: dict, out_dir: Path) -> list[str]
         xs = [float(k) for k in metrics[key]]
         for m in MODELS:
             ax.plot(xs, [100 * metrics[key][k][m] for k in metrics[key]], "o-",
-                    label=m.upper())
+                    label=LABELS[m])
         ax.set_xlabel(xlabel)
         ax.set_ylabel("mean accuracy (%)")
         ax.legend()

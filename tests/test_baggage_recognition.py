@@ -370,7 +370,7 @@ def test_quick_evaluation_one_participant(models, tmp_path):
         rep = sc.evaluate(cfg, models, ctx)
     m = rep.metrics
     assert m["n_ok"] == sc.QUICK_TRIALS
-    for key in ("pahmm", "hohmm", "hrihmm"):
+    for key in ("pahmm", "hohmm", "hrihmm", "hohmm_distances"):
         c = np.asarray(m["confusion"][key])
         assert c.shape == (4, 3)
         np.testing.assert_allclose(c.sum(axis=0), 1.0)
@@ -408,7 +408,7 @@ def test_demonstration_without_long_behaviours_is_a_clear_error():
 
 # --------------------------------------------------------- tied variances
 def test_variances_are_tied_over_states_and_behaviours(models):
-    for key in ("pahmm", "hohmm"):
+    for key in ("pahmm", "hohmm", "hohmm_distances"):
         v = models[key].variances
         np.testing.assert_allclose(v, np.broadcast_to(v[0, 0], v.shape))
         assert v.min() >= sc.Config().min_covar - 1e-12
@@ -505,3 +505,183 @@ def test_instance_vote_ignores_none_ticks():
     assert sc._vote(np.array([-1, -1, -1]), names, skip=0) == 3  # none
     assert sc._vote(np.array([0, 0, 0, 3, 3]), names, skip=0,
                     mask=np.array([0, 0, 1, 1, 1], dtype=bool)) == 2  # wave row
+
+
+# ------------------------------------------------------- HOHMM inputs
+def test_hohmm_object_encoding_known_sequence():
+    from lfd_drake.learning.pahmm import hohmm_object_features
+
+    states = np.array([1, 2, 3, 0, -1, 2])
+    X = hohmm_object_features(states)  # default: "no object" is a missed detection
+    nan = [np.nan] * 3
+    np.testing.assert_array_equal(X, [[1, 0, 0], [0, 1, 0], [0, 0, 1], nan, nan, [0, 1, 0]])
+    X4 = hohmm_object_features(states, observe_none=True)  # all four states observable
+    np.testing.assert_array_equal(X4, [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1],
+                                       [1, 0, 0, 0], [np.nan] * 4, [0, 0, 1, 0]])
+    with pytest.raises(ValueError):
+        hohmm_object_features([4])
+
+
+def test_hohmm_sees_the_pahmm_object_observation(models):
+    from lfd_drake.learning.pahmm import hohmm_object_features
+
+    pa, ho, hd = models["pahmm"], models["hohmm"], models["hohmm_distances"]
+    assert ho.object_input == "state" and ho.n_features == 16 + 3
+    assert hd.object_input == "distances" and hd.n_features == 16 + 2
+    assert models["hrihmm"].object_input == "none"
+    rng = np.random.default_rng(8)
+    F = rng.normal(0, 1, (6, 16)) * pa.feature_std + pa.feature_mean
+    obj = np.array([1, 1, 0, -1, 3, 2])
+    X = ho.observations(F, obj)
+    np.testing.assert_array_equal(X[:, :16], F)
+    np.testing.assert_array_equal(X[:, 16:], hohmm_object_features(obj))
+    # Standardised like the joints: one-hot columns have the demonstration's mean and sd.
+    assert np.all(ho.feature_std[16:] > 0) and np.all(ho.feature_std[16:] < 0.51)
+    # A missed detection is marginalised: the emission is the joint-only density, exactly
+    # as the PaHMM's object filter skips the frame.
+    lb = ho.gaussian_log_b(X[2])
+    z = (F[2] - ho.feature_mean[:16]) / ho.feature_std[:16]
+    np.testing.assert_allclose(lb, diag_gaussian_log_emissions(
+        z, ho.means[..., :16], ho.variances[..., :16]))
+    assert pa.object_log_b(int(obj[2])) is None and pa.object_log_b(int(obj[3])) is None
+    # An observed state adds its one-hot dimensions.
+    assert not np.allclose(ho.gaussian_log_b(X[0]), diag_gaussian_log_emissions(
+        (F[0] - ho.feature_mean[:16]) / ho.feature_std[:16], ho.means[..., :16],
+        ho.variances[..., :16]))
+
+
+def test_hohmm_object_state_separates_take_from_give(models):
+    """Joints lost and the bag with the partner (the start of a give, see the PaHMM test
+    above): the object columns alone make the single-layer model vote give."""
+    ho = models["hohmm"]
+    X = ho.observations(np.full((20, 16), np.nan), np.full(20, 2))
+    ll = ho.window_scores(X)["ll"][-1]
+    cand = np.flatnonzero(ho.cooperative)
+    assert ho.names[cand[np.argmax(ll[cand])]] == "give", ll
+    # Everything unobserved (joints lost, detector miss): no observation at all.
+    assert ho.gaussian_log_b(ho.observations(np.full((1, 16), np.nan), [0])[0]) is None
+
+
+def test_single_layer_save_load_keeps_object_input(models, tmp_path):
+    ho = models["hohmm"]
+    h2 = SingleLayerHMM.load(ho.save(tmp_path / "ho"))
+    assert h2.object_input == "state" and h2.observe_none == ho.observe_none
+    with pytest.raises(ValueError):
+        ho.with_settings(object_input="bogus")
+
+
+# ------------------------------------------------------- rest hypothesis
+def test_rest_model_from_known_rest_frames():
+    from lfd_drake.learning.pahmm import fit_rest_model
+
+    rng = np.random.default_rng(21)
+    z = rng.normal(0, 0.3, (200, 4)) + [1.0, -2.0, 0.0, 0.5]
+    z[10:15] = np.nan  # a dropout is ignored
+    sym = np.array([1] * 120 + [2] * 60 + [0] * 20)  # 20 missed detections
+    mean, var, emis = fit_rest_model(z, sym, tied_variance=None, min_covar=0.05)
+    np.testing.assert_allclose(mean, np.nanmean(z, axis=0))
+    np.testing.assert_allclose(var, np.maximum(np.nanvar(z, axis=0), 0.05))
+    # Histogram of the observed symbols (+1 pseudo-count each), floor-mixed; misses left out.
+    counts = np.array([1.0, 121.0, 61.0, 1.0])
+    np.testing.assert_allclose(emis, 0.95 * counts / counts.sum() + 0.05 / 4)
+    _, var_t, _ = fit_rest_model(z, sym, tied_variance=np.full(4, 0.2))
+    np.testing.assert_allclose(var_t, 0.2)  # the behaviours' metric when tied
+    with pytest.raises(ValueError):
+        fit_rest_model(np.full((5, 4), np.nan))
+
+
+def test_models_carry_a_rest_model(models):
+    pa = models["pahmm"]
+    assert pa.has_rest and pa.rest_mean.shape == (16,)
+    np.testing.assert_array_equal(pa.rest_variance, pa.variances[0, 0])  # tied metric
+    # The user rests with hanging arms: velocities ~0 (standardised: about -mean/sd).
+    vel0 = -pa.feature_mean[8:] / pa.feature_std[8:]
+    assert np.all(np.abs(pa.rest_mean[8:] - vel0) < 0.5)
+    for key in ("hohmm", "hohmm_distances", "hrihmm"):
+        assert models[key].has_rest
+    np.testing.assert_array_equal(models["hrihmm"].rest_mean, pa.rest_mean)
+
+
+def test_decide_with_rest_hypothesis():
+    from lfd_drake.learning.pahmm import decide_with_rest
+
+    cand = np.ones(3, dtype=bool)
+    ll = np.array([-1.0, -1.1, -1.5])  # two similar behaviours share the evidence
+    # Without a rest model the 0.5 confidence bar rejects the winner (S = 0.38) ...
+    m, conf = decide(ll, 1, None, 0, 0.0, candidates=cand, min_observed=1, dim_hri=1)
+    assert m == -1 and conf.max() < 0.5
+    # ... with rest modelled the behaviour that beats rest is recognised,
+    m, conf, rest = decide_with_rest(ll, 1, None, 0, 0.0, -3.0, None, candidates=cand,
+                                     min_observed=1, dim_hri=1)
+    assert m == 0 and conf[0] < 0.5 and rest < conf[0]
+    np.testing.assert_allclose(conf.sum() + rest, 1.0)
+    # and rest winning is "none".
+    m, _, rest = decide_with_rest(ll, 1, None, 0, 0.0, -0.5, None, candidates=cand,
+                                  min_observed=1, dim_hri=1)
+    assert m == -1 and rest > 0.3
+    # Eq. (5) runs over behaviours and rest with the same gamma: the object layer can
+    # overrule a rest-looking joint window.
+    m, _, _ = decide_with_rest(ll, 1, np.array([0.0, -9, -9]), 1, 5.0, -0.5, -9.0,
+                               candidates=cand, min_observed=1, dim_hri=1)
+    assert m == 0
+    # Both layers abstain: none.
+    m, _, _ = decide_with_rest(ll, 0, None, 0, 0.4, -0.5, None, candidates=cand)
+    assert m == -1
+
+
+def test_user_at_rest_is_none_online(models):
+    pa = models["pahmm"]
+    x_rest = pa.rest_mean * pa.feature_std + pa.feature_mean
+    rng = np.random.default_rng(6)
+    pa.reset()
+    for _ in range(30):
+        rec = pa.step(x_rest + rng.normal(0, 0.05, 16) * pa.feature_std, 1)
+    assert rec.behaviour == -1 and rec.rest > rec.confidence.max()
+    # The rest score is a one-state forward: the sum of the window's log-emissions, exactly
+    # what WindowScorer gives for a one-state chain (with a dropout in between).
+    from lfd_drake.learning.pahmm import RestScorer
+
+    rs, ws1 = RestScorer(10), WindowScorer(np.ones((1, 1)), np.ones((1, 1, 1)), 10)
+    for t in range(25):
+        x = None if t == 7 else x_rest + rng.normal(0, 1, 16) * pa.feature_std
+        lb = None if x is None else pa.rest_log_b(x)
+        (a, na), (b, nb, _) = rs.step(lb), ws1.step(lb)
+        assert a == pytest.approx(b[0], rel=1e-12) and na == nb
+    # Without the rest model the decision is the confidence bar again (use_rest=False).
+    off = pa.with_settings(use_rest=False)
+    assert not off.has_rest and off.new_state().rest_hri is None
+    off.reset()
+    x = rng.normal(0, 1, 16) * pa.feature_std + pa.feature_mean
+    rec = off.step(x, 2)
+    m, conf = decide(*off.last_ll, off.gamma, candidates=off.cooperative,
+                     dim_hri=16, none_threshold=off.none_threshold)
+    assert rec.behaviour == m and np.isnan(rec.rest)
+    np.testing.assert_allclose(rec.confidence, conf)
+
+
+def test_rest_model_save_load_and_port(models, tmp_path):
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from lfd_drake.systems.baggage import PaHMMRecognizer
+
+    pa = models["pahmm"]
+    q = PaHMM.load(pa.save(tmp_path / "pa_rest"))
+    np.testing.assert_array_equal(q.rest_mean, pa.rest_mean)
+    np.testing.assert_array_equal(q.rest_obj_emission, pa.rest_obj_emission)
+    h = SingleLayerHMM.load(models["hohmm"].save(tmp_path / "ho_rest"))
+    np.testing.assert_array_equal(h.rest_mean, models["hohmm"].rest_mean)
+    b = DiagramBuilder()
+    rec = b.AddNamedSystem("recognizer", PaHMMRecognizer(pa))
+    x_rest = pa.rest_mean * pa.feature_std + pa.feature_mean
+    feat = b.AddSystem(ConstantVectorSource(x_rest))
+    obj = b.AddSystem(ConstantVectorSource([1.0]))
+    b.Connect(feat.get_output_port(), rec.GetInputPort("user_features"))
+    b.Connect(obj.get_output_port(), rec.GetInputPort("object_state"))
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(1.0)
+    ctx = rec.GetMyContextFromRoot(sim.get_context())
+    assert rec.GetOutputPort("behaviour").Eval(ctx)[0] == -1
+    rest = rec.GetOutputPort("rest_confidence").Eval(ctx)[0]
+    assert rest > rec.GetOutputPort("confidence").Eval(ctx).max()

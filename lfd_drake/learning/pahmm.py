@@ -14,8 +14,10 @@ The learning and recognition parts of the baggage-handling study, in numpy/hmmle
   one left-right categorical HMM per behaviour over the object state.
 * **Recognition.** :class:`WindowScorer` gives, per tick and per behaviour, the exact
   log-likelihood of the last ``F`` observations (and the Viterbi end state) with constant
-  work per tick; :func:`decide` is the decision layer, eq. (5); :class:`PaHMM` and
-  :class:`SingleLayerHMM` (the HRIHMM and HOHMM baselines) put them together, with
+  work per tick; :func:`decide` is the decision layer, eq. (5), optionally with a modelled
+  rest hypothesis (:func:`fit_rest_model`, :func:`decide_with_rest`); :class:`PaHMM` and
+  :class:`SingleLayerHMM` (the HRIHMM and HOHMM baselines: joint features alone, or joint
+  features and the one-hot object state in one Gaussian HMM) put them together, with
   ``reset()`` / ``step()`` for a control loop and ``save()`` / ``load()`` as .npz + JSON.
 
 Nothing here imports pydrake.
@@ -41,9 +43,11 @@ __all__ = [
     "OBJECT_STATES",
     "POINTS",
     "N_OBJECT_STATES",
+    "OBJECT_INPUTS",
     "Demonstration",
     "MotionOnset",
     "OnlineState",
+    "RestScorer",
     "PaHMM",
     "Recognition",
     "SingleLayerHMM",
@@ -53,13 +57,17 @@ __all__ = [
     "away_from_rest",
     "cooperative_flags",
     "decide",
+    "decide_with_rest",
     "diag_gaussian_log_emissions",
     "fit_left_right_categorical",
+    "fit_rest_model",
     "hohmm_features",
+    "hohmm_object_features",
     "object_distances",
     "object_state",
     "object_states",
     "segment_by_rest",
+    "single_layer_observations",
     "user_features",
 ]
 
@@ -562,6 +570,35 @@ class WindowScorer:
         return self._ll[:, ws].copy(), int(self._nobs[ws]), state
 
 
+class RestScorer:
+    """Window log-likelihood of a one-state model (the rest hypothesis): the sum of the
+    last ``F`` frames' log-emissions, from a ring buffer.
+
+    A one-state chain has no memory, so this is exactly what :class:`WindowScorer` returns
+    for it in both modes (anchored: the last ``F`` normalisers; sliding: the window alone);
+    dropouts (``None``) add nothing and are not counted.
+    """
+
+    def __init__(self, window: int):
+        if int(window) < 1:
+            raise ValueError(f"window must be >= 1, got {window!r}")
+        self.window = int(window)
+        self.reset()
+
+    def reset(self) -> None:
+        self._ring = np.zeros(self.window)
+        self._obs = np.zeros(self.window, dtype=bool)
+        self._t = 0
+
+    def step(self, log_b) -> tuple[float, int]:
+        """Absorb one frame (scalar log-emission or ``None``) -> ``(window_ll, n_observed)``."""
+        k = self._t % self.window
+        self._ring[k] = 0.0 if log_b is None else float(np.asarray(log_b).reshape(()))
+        self._obs[k] = log_b is not None
+        self._t += 1
+        return float(self._ring.sum()), int(self._obs.sum())
+
+
 class MotionOnset:
     """Onset of a user behaviour: eq. (4)'s flag switching on after a rest, frame by frame.
 
@@ -612,12 +649,16 @@ class OnlineState:
             (``None``: never restart).
         recent: The last frames ``(features, object symbol)`` replayed after an onset (the
             detector fires ``lag`` frames after the motion began).
+        rest_hri, rest_obj: Window scorers of the rest model's two layers (``None``: no
+            rest model).
     """
 
     hri: WindowScorer
     obj: WindowScorer
     onset: MotionOnset | None = None
     recent: list = field(default_factory=list)
+    rest_hri: RestScorer | None = None
+    rest_obj: RestScorer | None = None
 
 
 # ============================================================ decision layer
@@ -631,7 +672,7 @@ def _posterior(ll: np.ndarray, n_scalars: float, candidates: np.ndarray) -> np.n
 
 def decide(ll_hri, n_hri: int, ll_obj, n_obj: int, gamma: float, *, candidates=None,
            min_observed: int = 5, none_threshold: float = 0.5, dim_hri: int = N_FEATURES,
-           dim_obj: int = 1):
+           dim_obj: int = 1, null: int | None = None):
     """Decision layer, eq. (5): ``m* = argmax_m P(O^HRI | l_m^HRI) + gamma P(O^OBJ | l_m^OBJ)``.
 
     Normalisation (the two likelihoods live on incomparable scales -- a density over 16
@@ -651,6 +692,16 @@ def decide(ll_hri, n_hri: int, ll_obj, n_obj: int, gamma: float, *, candidates=N
     abstains: its term and its weight are dropped, so the decision degrades to the other
     model. The output is *none* (``-1``) when both abstain or ``max_m S_m < none_threshold``.
 
+    **Rest hypothesis** (``null``: index of a modelled "user at rest" entry in the
+    likelihood vectors, itself a candidate): eq. (5) runs over the behaviours *and* rest --
+    each layer's per-scalar posterior is soft-maxed over both, with the same ``gamma`` --
+    and the decision is the argmax of ``S``; *none* when rest wins or both layers abstain.
+    With rest modelled, "the user is doing none of the behaviours" is a hypothesis with its
+    own likelihood instead of a fixed confidence bar, so ``none_threshold`` is not applied:
+    the bar was the stand-in for exactly that hypothesis, and keeping it as well would
+    reject a behaviour that beats rest whenever two similar behaviours share its evidence
+    (the two hand-overs split the HRI posterior about evenly).
+
     Args:
         ll_hri, ll_obj: ``(M,)`` window log-likelihoods (``ll_obj`` may be ``None``).
         n_hri, n_obj: Frames observed in each window.
@@ -659,6 +710,7 @@ def decide(ll_hri, n_hri: int, ll_obj, n_obj: int, gamma: float, *, candidates=N
         min_observed: Frames a model needs before it votes.
         none_threshold: Smallest confidence for a decision.
         dim_hri, dim_obj: Observation dimensions ``D`` of the two models.
+        null: Index of the rest hypothesis (see above), or ``None``.
 
     Returns:
         ``(behaviour index or -1, confidence (M,))`` (zeros for non-candidates).
@@ -680,7 +732,26 @@ def decide(ll_hri, n_hri: int, ll_obj, n_obj: int, gamma: float, *, candidates=N
         return -1, score
     score /= weight
     best = int(np.argmax(score))
+    if null is not None:
+        return (-1 if best == int(null) else best), score
     return (best if score[best] >= none_threshold else -1), score
+
+
+def decide_with_rest(ll_hri, n_hri, ll_obj, n_obj, gamma, ll_rest_hri, ll_rest_obj, *,
+                     candidates, **kw):
+    """:func:`decide` with the rest hypothesis appended to the behaviours (``null = M``).
+
+    ``ll_rest_hri`` / ``ll_rest_obj`` are the rest model's window log-likelihoods (scalars;
+    the object one may be ``None`` with ``ll_obj``). Returns ``(behaviour or -1,
+    confidence (M,), rest confidence)``.
+    """
+    ll_h = np.append(np.asarray(ll_hri, dtype=float), ll_rest_hri)
+    ll_o = None if ll_obj is None else np.append(np.asarray(ll_obj, dtype=float),
+                                                 ll_rest_obj)
+    cand = np.append(np.asarray(candidates, dtype=bool), True)
+    m, score = decide(ll_h, n_hri, ll_o, n_obj, gamma, candidates=cand,
+                      null=len(ll_h) - 1, **kw)
+    return m, score[:-1], float(score[-1])
 
 
 @dataclass
@@ -694,6 +765,7 @@ class Recognition:
         theta: Response joint angles of that state (NaN for none).
         k: Response wrist translation (NaN for none).
         c: Response cooperative flag in [0, 1] (NaN for none).
+        rest: Confidence of the rest hypothesis (NaN without a rest model).
     """
 
     behaviour: int
@@ -702,6 +774,7 @@ class Recognition:
     theta: np.ndarray = field(default_factory=lambda: np.full(N_ANGLES, np.nan))
     k: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     c: float = float("nan")
+    rest: float = float("nan")
 
 
 # ================================================================== learning
@@ -769,6 +842,50 @@ def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
     b = model.emissionprob_ / model.emissionprob_.sum(1, keepdims=True)
     b = (1.0 - emission_floor) * b + emission_floor / n_symbols
     return start, trans, b
+
+
+def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 0.05,
+                   observe_none: bool = False, emission_floor: float = 0.05):
+    """The rest (null) hypothesis from the demonstration's frames where the user is at rest.
+
+    Rest is one stationary pose (arms down, angular velocities ~0), so each layer's rest
+    model has a single state (its window likelihood is the product of the frames' emission
+    probabilities):
+
+    * Gaussian layer: ``N(mean, variance)`` over the standardised features ``z_rest``, with
+      ``mean`` the mean of the rest frames (missing values ignored) and ``variance`` the
+      behaviours' tied variance when given (the same metric: comparing rest with a behaviour
+      is comparing distances to the demonstrated means), else the rest frames' own variance,
+      floored at ``min_covar``.
+    * Object layer: the histogram of the object symbols seen at rest (missed detections
+      left out unless ``observe_none``, as for the behaviours), one pseudo-count per symbol,
+      mixed with the uniform distribution like :func:`fit_left_right_categorical`. At rest
+      the bag is wherever the last behaviour left it, so this layer is nearly
+      uninformative, as it should be.
+
+    Returns:
+        ``(mean (D,), variance (D,), object emission (N_OBJECT_STATES,) or None)``.
+    """
+    z = np.asarray(z_rest, dtype=float)
+    if z.ndim != 2 or len(z) == 0 or not np.isfinite(z).any(axis=1).any():
+        raise ValueError("the rest model needs at least one observed rest frame")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(z, axis=0)
+        own = np.nanmean((z - mean) ** 2, axis=0)
+    mean = np.where(np.isfinite(mean), mean, 0.0)
+    if tied_variance is not None:
+        var = np.maximum(np.asarray(tied_variance, dtype=float), min_covar)
+    else:
+        var = np.maximum(np.where(np.isfinite(own), own, 1.0), min_covar)
+    emis = None
+    if symbols is not None:
+        x = np.asarray(symbols, dtype=int).reshape(-1)
+        x = x[x >= (0 if observe_none else 1)]
+        emis = np.ones(N_OBJECT_STATES) + np.bincount(x, minlength=N_OBJECT_STATES)
+        emis /= emis.sum()
+        emis = (1.0 - emission_floor) * emis + emission_floor / N_OBJECT_STATES
+    return mean, var, emis
 
 
 def _standardiser(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -878,6 +995,9 @@ class _HMMBank:
     CLASS: str
     _ARRAYS: tuple[str, ...]
     _SETTINGS: tuple[str, ...]
+    #: Keyword array arguments that may be ``None`` (the rest hypothesis, see
+    #: :meth:`_init_rest`); saved only when present.
+    _OPTIONAL_ARRAYS: tuple[str, ...] = ()
 
     def with_settings(self: _Bank, **kw) -> _Bank:
         """A copy with some of the keyword settings (``_SETTINGS``) replaced.
@@ -885,9 +1005,10 @@ class _HMMBank:
         PaHMM: ``gamma``, ``window``, ``min_observed``, ``none_threshold``, ``anchored``,
         ``observe_none``;
         SingleLayerHMM: ``window``, ``label``, ``min_observed``, ``none_threshold``,
-        ``anchored``.
+        ``anchored``, ``object_input``, ``observe_none``.
         """
         args = {s: getattr(self, s) for s in self._SETTINGS}
+        args.update({a: getattr(self, a) for a in self._OPTIONAL_ARRAYS})
         args.update(kw)
         return type(self)(self.names, *(getattr(self, a) for a in self._ARRAYS), **args)
 
@@ -895,6 +1016,8 @@ class _HMMBank:
     def save(self, path: str | Path) -> Path:
         """Write the model to ``path`` (.npz arrays + JSON header)."""
         arrays = {a: getattr(self, a) for a in self._ARRAYS}
+        arrays.update({a: getattr(self, a) for a in self._OPTIONAL_ARRAYS
+                       if getattr(self, a) is not None})
         params = {"names": list(self.names), **{s: getattr(self, s) for s in self._SETTINGS}}
         return save_arrays(path, self.CLASS, arrays, params)
 
@@ -904,7 +1027,8 @@ class _HMMBank:
         arrays, params = load_arrays(path, cls.CLASS)
         try:
             return cls(params["names"], *(arrays[a] for a in cls._ARRAYS),
-                       **{s: params[s] for s in cls._SETTINGS if s in params})
+                       **{s: params[s] for s in cls._SETTINGS if s in params},
+                       **{a: arrays[a] for a in cls._OPTIONAL_ARRAYS if a in arrays})
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFileError(f"{path}: invalid {cls.CLASS} contents ({exc})") from exc
 
@@ -923,6 +1047,38 @@ class _HMMBank:
             raise ValueError(f"feature_mean/feature_std must have shape ({D},)")
         self.window = int(window)
         self._window_start = np.full((M, N), 1.0 / N)  # for anchored=False
+
+    def _init_rest(self, rest_mean, rest_variance, use_rest: bool) -> None:
+        """The rest (null) hypothesis of the Gaussian layer: one state, ``N(rest_mean,
+        rest_variance)`` in standardised units (``None``: no rest model)."""
+        if (rest_mean is None) != (rest_variance is None):
+            raise ValueError("rest_mean and rest_variance must be given together")
+        D = self.means.shape[2]
+        self.rest_mean = None if rest_mean is None else np.asarray(rest_mean, dtype=float)
+        self.rest_variance = None if rest_variance is None else \
+            np.asarray(rest_variance, dtype=float)
+        if self.rest_mean is not None and (self.rest_mean.shape != (D,) or
+                                           self.rest_variance.shape != (D,)):
+            raise ValueError(f"rest_mean and rest_variance must have shape ({D},)")
+        self.use_rest = bool(use_rest)
+
+    @property
+    def has_rest(self) -> bool:
+        """The rest hypothesis is modelled and used (see :func:`decide`'s ``null``)."""
+        return self.use_rest and self.rest_mean is not None
+
+    def _rest_scorer(self) -> RestScorer:
+        return RestScorer(self.window)
+
+    def rest_log_b(self, x) -> np.ndarray | None:
+        """``(1, 1)`` log-density of one raw observation under the rest model (``None``
+        if it is all missing or there is no rest model)."""
+        x = np.asarray(x, dtype=float)
+        if self.rest_mean is None or not np.isfinite(x).any():
+            return None
+        z = (x - self.feature_mean) / self.feature_std
+        return diag_gaussian_log_emissions(z, self.rest_mean[None, None],
+                                           self.rest_variance[None, None])
 
     def gaussian_log_b(self, x) -> np.ndarray | None:
         """``(M, N)`` log-emissions of one raw observation, ``None`` if it is all missing."""
@@ -967,6 +1123,14 @@ class PaHMM(_HMMBank):
       0 %), which at 0.26 made scan "cooperative" and a recognition candidate (seed 1).
       ``c_t`` still gives the per-state responses ``c_n``.
 
+    * rest hypothesis (``rest_mean``, ``rest_variance``, ``rest_obj_emission``; used unless
+      ``use_rest=False``): "the user is at rest", learned in both layers from the
+      demonstration's frames where the user is at rest by :func:`away_from_rest`
+      (:func:`fit_rest_model`: one Gaussian state with the behaviours' tied variance, one
+      categorical state). The paper's recogniser has no such model; a robot in the loop
+      needs to know that the user is doing nothing, and with rest modelled the decision
+      layer names the behaviour that beats rest instead of applying a fixed confidence
+      bar (see :func:`decide`). *None* is then "rest wins" (or no frames to judge).
     * *no object* (symbol 0): with ``observe_none=False`` (default) it is treated as a
       missing object observation, in training (left out of the segment's sequence) and
       online (the object filter is propagated without an observation). The bag is present
@@ -990,12 +1154,21 @@ class PaHMM(_HMMBank):
                  feature_std, obj_startprobs, obj_transmats, obj_emissions, theta, k, c,
                  cooperative, *, gamma: float = 0.4, window: int = 30, min_observed: int = 5,
                  none_threshold: float = 0.5, anchored: bool = True,
-                 observe_none: bool = False):
+                 observe_none: bool = False, use_rest: bool = True, rest_mean=None,
+                 rest_variance=None, rest_obj_emission=None):
         self.names = tuple(names)
         self.anchored = bool(anchored)
         self.observe_none = bool(observe_none)
         self._init_gaussian(startprobs, transmats, means, variances, feature_mean,
                             feature_std, window)
+        self._init_rest(rest_mean, rest_variance, use_rest)
+        if (rest_obj_emission is None) != (rest_mean is None):
+            raise ValueError("the rest model needs both layers (rest_obj_emission)")
+        self.rest_obj_emission = None if rest_obj_emission is None else \
+            np.asarray(rest_obj_emission, dtype=float)
+        if self.rest_obj_emission is not None and \
+                self.rest_obj_emission.shape != (N_OBJECT_STATES,):
+            raise ValueError(f"rest_obj_emission must have shape ({N_OBJECT_STATES},)")
         M, N, _ = self.means.shape
         if len(self.names) != M:
             raise ValueError(f"{len(self.names)} names for {M} behaviours")
@@ -1039,8 +1212,13 @@ class PaHMM(_HMMBank):
             rest_tol: float = 0.25, min_duration_s: float = 1.0, alpha: float = 0.015,
             min_coop_fraction: float = 0.2, velocity_lag: int = 3,
             near_fraction: float = 0.35, observe_none: bool = False, seed: int = 0,
-            tied_variance: bool = True, return_details: bool = False):
+            tied_variance: bool = True, return_details: bool = False,
+            rest_model: bool = True):
         """Learn all models from one demonstration (segments in ``demo.labels`` order).
+
+        With ``rest_model`` also the rest hypothesis (:func:`fit_rest_model`) from the
+        frames where the user is at rest by the segmentation's own test
+        (:func:`away_from_rest`).
 
         Returns:
             The fitted :class:`PaHMM`, or ``(pahmm, details)`` with ``details`` holding the
@@ -1096,11 +1274,24 @@ class PaHMM(_HMMBank):
             osp.append(s0)
             otm.append(t0)
             oem.append(e0)
+        rest = np.flatnonzero(~user_away)
+        rest_kw = {}
+        if rest_model:
+            r_mean, r_var, r_obj = fit_rest_model(
+                (feats[rest] - mu) / sd, obj[rest], var[0, 0] if tied_variance else None,
+                min_covar, observe_none)
+            rest_kw = {"rest_mean": r_mean, "rest_variance": r_var,
+                       "rest_obj_emission": r_obj}
         model = cls(demo.labels, sp, tm, means, var, mu, sd, np.stack(osp), np.stack(otm),
                     np.stack(oem), np.stack(theta), np.stack(kk), np.stack(cc),
-                    np.array(coop), gamma=gamma, window=window, observe_none=observe_none)
+                    np.array(coop), gamma=gamma, window=window, observe_none=observe_none,
+                    **rest_kw)
         if return_details:
-            details = {"segments": segs, "features": [feats[a:b] for a, b in segs],
+            details = {"segments": segs, "rest_frames": rest,
+                       "rest_features": feats[rest], "rest_object_states": obj[rest],
+                       "rest_object_distances": np.array([
+                           object_distances(po[t], ut[t], pt[t]) for t in rest]),
+                       "features": [feats[a:b] for a, b in segs],
                        "object_states": [obj[a:b] for a, b in segs],
                        "object_distances": [np.array([
                            object_distances(po[t], ut[t], pt[t]) for t in range(a, b)])
@@ -1127,6 +1318,9 @@ class PaHMM(_HMMBank):
                   WindowScorer(self._obj_window_start, self.obj_transmats, self.window,
                                anchored=False))
         onset = MotionOnset() if (restart_on_onset and self.anchored) else None
+        if self.has_rest:
+            return OnlineState(sc[0], sc[1], onset, rest_hri=self._rest_scorer(),
+                               rest_obj=self._rest_scorer())
         return OnlineState(sc[0], sc[1], onset)
 
     def reset(self) -> None:
@@ -1141,6 +1335,13 @@ class PaHMM(_HMMBank):
         if s >= N_OBJECT_STATES:
             raise ValueError(f"object state must be in [-1, {N_OBJECT_STATES}), got {symbol}")
         return self._log_obj_emis[:, :, s]
+
+    def rest_object_log_b(self, symbol: int) -> np.ndarray | None:
+        """``(1, 1)`` log-probability of an object symbol under the rest model (``None`` when
+        unobserved, as :meth:`object_log_b`, or without a rest model)."""
+        if self.rest_obj_emission is None or self.object_log_b(symbol) is None:
+            return None
+        return np.log(self.rest_obj_emission[int(symbol)]).reshape(1, 1)
 
     def step(self, features, object_symbol: int, state=None) -> Recognition:
         """One tick: 16-D features (NaN allowed) and object state (``-1``: not observed).
@@ -1157,40 +1358,55 @@ class PaHMM(_HMMBank):
             st.recent.append((x.copy(), int(object_symbol)))
             del st.recent[:-st.onset.lag]
             if st.onset.step(x[:N_ANGLES]):
-                st.hri.reset()
-                st.obj.reset()
+                for sc in (st.hri, st.obj, st.rest_hri, st.rest_obj):
+                    if sc is not None:
+                        sc.reset()
                 for xr, sr in st.recent[:-1]:
-                    st.hri.step(self.gaussian_log_b(xr))
-                    st.obj.step(self.object_log_b(sr))
-        ll_h, n_h, states = st.hri.step(self.gaussian_log_b(x))
-        ll_o, n_o, _ = st.obj.step(self.object_log_b(object_symbol))
+                    self._absorb(st, xr, sr)
+        ll_h, n_h, states, ll_o, n_o, r_h, r_o = self._absorb(st, x, object_symbol)
         self.last_ll = (ll_h, n_h, ll_o, n_o)
-        m, conf = decide(ll_h, n_h, ll_o, n_o, self.gamma, candidates=self.cooperative,
-                         min_observed=self.min_observed, none_threshold=self.none_threshold,
-                         dim_hri=self.means.shape[2])
+        kw = {"candidates": self.cooperative, "min_observed": self.min_observed,
+              "none_threshold": self.none_threshold, "dim_hri": self.means.shape[2]}
+        if r_h is not None:
+            m, conf, rest = decide_with_rest(ll_h, n_h, ll_o, n_o, self.gamma, r_h, r_o, **kw)
+        else:
+            (m, conf), rest = decide(ll_h, n_h, ll_o, n_o, self.gamma, **kw), float("nan")
         if m < 0:
-            return Recognition(-1, conf)
+            return Recognition(-1, conf, rest=rest)
         n = int(states[m])
         return Recognition(m, conf, n, self.theta[m, n].copy(), self.k[m, n].copy(),
-                           float(self.c[m, n]))
+                           float(self.c[m, n]), rest)
+
+    def _absorb(self, st: OnlineState, x, symbol):
+        """Advance every scorer of ``st`` by one frame; the rest scores are ``None`` when
+        ``st`` has no rest scorers."""
+        ll_h, n_h, states = st.hri.step(self.gaussian_log_b(x))
+        ll_o, n_o, _ = st.obj.step(self.object_log_b(symbol))
+        r_h = r_o = None
+        if st.rest_hri is not None:
+            r_h = st.rest_hri.step(self.rest_log_b(x))[0]
+            r_o = st.rest_obj.step(self.rest_object_log_b(symbol))[0]
+        return ll_h, n_h, states, ll_o, n_o, r_h, r_o
 
     def window_scores(self, features, object_symbols) -> dict:
         """:meth:`reset`, then the per-tick window log-likelihoods over a recorded clip.
 
         Returns:
             dict with ``ll_hri (T, M)``, ``n_hri (T,)``, ``ll_obj (T, M)``, ``n_obj (T,)`` and
-            ``state (T, M)`` -- enough to apply :func:`decide` for any ``gamma`` offline.
+            ``state (T, M)`` -- enough to apply :func:`decide` for any ``gamma`` offline --
+            and, with a rest model, ``ll_rest_hri (T,)`` and ``ll_rest_obj (T,)`` (for
+            :func:`decide_with_rest`).
         """
         X = np.asarray(features, dtype=float)
         o = np.asarray(object_symbols, dtype=int)
         self.reset()
-        out = {k: [] for k in ("ll_hri", "n_hri", "ll_obj", "n_obj", "state")}
-        hri, obj = self._online.hri, self._online.obj
+        keys = ("ll_hri", "n_hri", "state", "ll_obj", "n_obj", "ll_rest_hri", "ll_rest_obj")
+        out = {k: [] for k in keys}
         for x, s in zip(X, o, strict=True):
-            ll_h, n_h, st = hri.step(self.gaussian_log_b(x))
-            ll_o, n_o, _ = obj.step(self.object_log_b(s))
-            for key, v in zip(out, (ll_h, n_h, ll_o, n_o, st), strict=True):
+            for key, v in zip(keys, self._absorb(self._online, x, s), strict=True):
                 out[key].append(v)
+        if self._online.rest_hri is None:
+            del out["ll_rest_hri"], out["ll_rest_obj"]
         return {k: np.array(v) for k, v in out.items()}
 
     # with_settings / save / load: _HMMBank, driven by these constructor arguments.
@@ -1198,32 +1414,52 @@ class PaHMM(_HMMBank):
                "obj_startprobs", "obj_transmats", "obj_emissions", "theta", "k", "c",
                "cooperative")
     _SETTINGS = ("gamma", "window", "min_observed", "none_threshold", "anchored",
-                 "observe_none")
+                 "observe_none", "use_rest")
+    _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance", "rest_obj_emission")
 
 
 class SingleLayerHMM(_HMMBank):
     """One left-right Gaussian HMM per behaviour over one feature vector (the baselines).
 
-    * HRIHMM: the user's 16-D joint features only (:meth:`from_pahmm` reuses the PaHMM's
-      HRI models, which is :func:`decide` with ``gamma = 0``).
-    * HOHMM: the joint features with object features appended in one vector,
-      ``[o^HRI, d_user, d_partner]`` -- the distances of the object to both torso centroids
-      from which the PaHMM's object state is computed (a missed detection repeats the last
-      detected distances). Fitted with :meth:`fit` on the same segments.
+    What the vector holds is the setting ``object_input`` (built by :meth:`observations`):
 
-    The decision is the argmax of the per-frame-normalised window likelihoods over the
-    cooperative behaviours, with the same ``none`` rule as :func:`decide`.
+    * ``"none"`` -- HRIHMM: the user's 16-D joint features only (:meth:`from_pahmm` reuses
+      the PaHMM's HRI models, which is :func:`decide` with ``gamma = 0``).
+    * ``"state"`` -- HOHMM: the joint features and the PaHMM's own object observation in one
+      vector, ``[o^HRI, onehot(object state)]`` (:func:`hohmm_object_features`): the same
+      detector output and the same discretisation the PaHMM's object models see, so the
+      two recognisers differ only in the model structure (parallel layers vs one HMM).
+      The one-hot columns are standardised with the joints; a frame whose object state is
+      not observed (missed detection, or "no object" when ``observe_none`` is false, as
+      for :class:`PaHMM`) has NaN object columns, marginalised online by
+      :func:`diag_gaussian_log_emissions` exactly as the PaHMM's object filter skips it.
+    * ``"distances"`` -- a variant with more information than the PaHMM gets:
+      ``[o^HRI, d_user, d_partner]``, the continuous object-to-torso distances from which
+      the object state is computed (:func:`hohmm_features`; a missed detection repeats the
+      last detected distances).
+
+    Fitted with :meth:`fit` on the demonstration's segments. The decision is the argmax of
+    the per-frame-normalised window likelihoods over the cooperative behaviours, with the
+    same ``none`` rule as :func:`decide`.
     """
 
     CLASS = "SingleLayerHMM"
 
     def __init__(self, names, startprobs, transmats, means, variances, feature_mean,
                  feature_std, cooperative, *, window: int = 30, min_observed: int = 5,
-                 none_threshold: float = 0.5, label: str = "hmm", anchored: bool = True):
+                 none_threshold: float = 0.5, label: str = "hmm", anchored: bool = True,
+                 object_input: str = "none", observe_none: bool = False,
+                 use_rest: bool = True, rest_mean=None, rest_variance=None):
+        if object_input not in OBJECT_INPUTS:
+            raise ValueError(f"object_input must be one of {OBJECT_INPUTS}, got "
+                             f"{object_input!r}")
         self.names = tuple(names)
         self.anchored = bool(anchored)
+        self.object_input = str(object_input)
+        self.observe_none = bool(observe_none)
         self._init_gaussian(startprobs, transmats, means, variances, feature_mean,
                             feature_std, window)
+        self._init_rest(rest_mean, rest_variance, use_rest)
         self.cooperative = np.asarray(cooperative, dtype=bool)
         self.min_observed = int(min_observed)
         self.none_threshold = float(none_threshold)
@@ -1235,43 +1471,79 @@ class SingleLayerHMM(_HMMBank):
         return cls(pahmm.names, pahmm.startprobs, pahmm.transmats, pahmm.means,
                    pahmm.variances, pahmm.feature_mean, pahmm.feature_std, pahmm.cooperative,
                    window=pahmm.window, min_observed=pahmm.min_observed,
-                   none_threshold=pahmm.none_threshold, label=label, anchored=pahmm.anchored)
+                   none_threshold=pahmm.none_threshold, label=label, anchored=pahmm.anchored,
+                   use_rest=pahmm.use_rest, rest_mean=pahmm.rest_mean,
+                   rest_variance=pahmm.rest_variance)
 
     @classmethod
     def fit(cls, names: Sequence[str], segments: Sequence[np.ndarray], cooperative,
             n_states: int = 20, min_covar: float = 0.05, window: int = 30, seed: int = 0,
-            label: str = "hohmm", tied_variance: bool = True) -> SingleLayerHMM:
-        """Fit one left-right diagonal Gaussian HMM per raw feature segment (standardised;
-        variances tied over all states and behaviours as for the PaHMM, see
-        :func:`_fit_gaussian_lr`)."""
+            label: str = "hohmm", tied_variance: bool = True, object_input: str = "state",
+            observe_none: bool = False, rest=None) -> SingleLayerHMM:
+        """Fit one left-right diagonal Gaussian HMM per raw observation segment (built with
+        :meth:`observations` for the given ``object_input``), standardised with the mean
+        and standard deviation of the complete frames; variances tied over all states and
+        behaviours as for the PaHMM and missing values (dropouts, unobserved object
+        states) interpolated for Baum-Welch, see :func:`_fit_gaussian_lr`. ``rest``: raw
+        observations of the frames where the user is at rest, for the rest hypothesis
+        (:func:`fit_rest_model`; ``None``: none)."""
         segs = [np.asarray(s, dtype=float) for s in segments]
         mu, sd = _standardiser(np.concatenate(segs))
         z = [(s - mu) / sd for s in segs]  # NaN rows left to _fit_gaussian_lr
         sp, tm, means, var, _ = _fit_gaussian_lr(z, n_states, min_covar, seed, tied_variance)
-        return cls(names, sp, tm, means, var, mu, sd, cooperative, window=window, label=label)
+        rest_kw = {}
+        if rest is not None:
+            r_mean, r_var, _ = fit_rest_model((np.asarray(rest, dtype=float) - mu) / sd, None,
+                                              var[0, 0] if tied_variance else None, min_covar)
+            rest_kw = {"rest_mean": r_mean, "rest_variance": r_var}
+        return cls(names, sp, tm, means, var, mu, sd, cooperative, window=window, label=label,
+                   object_input=object_input, observe_none=observe_none, **rest_kw)
+
+    def observations(self, features, object_states=None, object_distances=None):
+        """The ``(T, D)`` observation vectors of this model from the recogniser's inputs.
+
+        Args:
+            features: ``(T, 16)`` user features.
+            object_states: ``(T,)`` object state indices (``-1``: not observed); needed for
+                ``object_input="state"``.
+            object_distances: ``(T, 2)`` object-to-torso distances (NaN: missed); needed
+                for ``object_input="distances"``.
+        """
+        return single_layer_observations(self.object_input, features, object_states,
+                                         object_distances, self.observe_none)
 
     def reset(self) -> None:
         self._scorer = WindowScorer(self.startprobs if self.anchored else self._window_start,
                                     self.transmats, self.window, viterbi=True,
                                     anchored=self.anchored)
+        self._rest = self._rest_scorer() if self.has_rest else None
+
+    def _absorb(self, x):
+        ll, n, states = self._scorer.step(self.gaussian_log_b(x))
+        rest = None if self._rest is None else self._rest.step(self.rest_log_b(x))[0]
+        return ll, n, states, rest
 
     def step(self, features) -> Recognition:
-        ll, n, states = self._scorer.step(self.gaussian_log_b(features))
-        m, conf = decide(ll, n, None, 0, 0.0, candidates=self.cooperative,
-                         min_observed=self.min_observed, none_threshold=self.none_threshold,
-                         dim_hri=self.n_features)
-        return Recognition(m, conf, int(states[m]) if m >= 0 else -1)
+        ll, n, states, r = self._absorb(features)
+        kw = {"candidates": self.cooperative, "min_observed": self.min_observed,
+              "none_threshold": self.none_threshold, "dim_hri": self.n_features}
+        if r is not None:
+            m, conf, rest = decide_with_rest(ll, n, None, 0, 0.0, r, None, **kw)
+        else:
+            (m, conf), rest = decide(ll, n, None, 0, 0.0, **kw), float("nan")
+        return Recognition(m, conf, int(states[m]) if m >= 0 else -1, rest=rest)
 
     def window_scores(self, features) -> dict:
-        """:meth:`reset`, then ``ll (T, M)``, ``n (T,)`` and ``state (T, M)`` over a clip."""
+        """:meth:`reset`, then ``ll (T, M)``, ``n (T,)`` and ``state (T, M)`` over a clip
+        (and ``ll_rest (T,)`` with a rest model)."""
         self.reset()
-        ll, n, st = [], [], []
+        out = {"ll": [], "n": [], "state": [], "ll_rest": []}
         for x in np.asarray(features, dtype=float):
-            a, b, c = self._scorer.step(self.gaussian_log_b(x))
-            ll.append(a)
-            n.append(b)
-            st.append(c)
-        return {"ll": np.array(ll), "n": np.array(n), "state": np.array(st)}
+            for key, v in zip(out, self._absorb(x), strict=True):
+                out[key].append(v)
+        if self._rest is None:
+            del out["ll_rest"]
+        return {k: np.array(v) for k, v in out.items()}
 
     @property
     def n_features(self) -> int:
@@ -1280,7 +1552,63 @@ class SingleLayerHMM(_HMMBank):
     # with_settings / save / load: _HMMBank, driven by these constructor arguments.
     _ARRAYS = ("startprobs", "transmats", "means", "variances", "feature_mean", "feature_std",
                "cooperative")
-    _SETTINGS = ("window", "label", "min_observed", "none_threshold", "anchored")
+    _SETTINGS = ("window", "label", "min_observed", "none_threshold", "anchored",
+                 "object_input", "observe_none", "use_rest")
+    _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance")
+
+
+#: What a :class:`SingleLayerHMM` appends to the joint features.
+OBJECT_INPUTS: tuple[str, ...] = ("none", "state", "distances")
+
+
+def hohmm_object_features(object_states, observe_none: bool = False) -> np.ndarray:
+    """One-hot encoding of the object state for the single-layer HOHMM.
+
+    Column ``j`` is 1 when the state is the ``j``-th *observable* symbol: with
+    ``observe_none`` false (the :class:`PaHMM` default) these are *with user*, *with
+    partner* and *between* (3 columns), and *no object* (0) -- in this task only a missed
+    detection -- is unobserved, like ``-1``; with ``observe_none`` true all 4 states
+    (4 columns). An unobserved frame is a row of NaN (missing data for the Gaussian HMM:
+    interpolated in training, marginalised online), so the HOHMM sees exactly the object
+    observations the PaHMM's object model sees. No "hold the last state": the PaHMM does not
+    hold it either.
+
+    Args:
+        object_states: ``(T,)`` indices into :data:`OBJECT_STATES`, ``-1`` = not observed.
+        observe_none: See above.
+
+    Returns:
+        ``(T, 3)`` or ``(T, 4)`` floats (0/1, NaN rows for unobserved frames).
+    """
+    s = np.asarray(object_states, dtype=int).reshape(-1)
+    if s.size and (s.min() < -1 or s.max() >= N_OBJECT_STATES):
+        raise ValueError(f"object states must lie in [-1, {N_OBJECT_STATES}), got "
+                         f"{s.min()}..{s.max()}")
+    first = 0 if observe_none else 1
+    n = N_OBJECT_STATES - first
+    out = np.zeros((len(s), n))
+    seen = s >= first
+    out[np.flatnonzero(seen), s[seen] - first] = 1.0
+    out[~seen] = np.nan
+    return out
+
+
+def single_layer_observations(object_input: str, features, object_states=None,
+                              object_distances=None, observe_none: bool = False):
+    """``[o^HRI]``, ``[o^HRI, onehot(object state)]`` or ``[o^HRI, d_user, d_partner]``
+    (see :class:`SingleLayerHMM`)."""
+    f = np.asarray(features, dtype=float)
+    if object_input == "none":
+        return f
+    if object_input == "state":
+        if object_states is None:
+            raise ValueError("object_input='state' needs object_states")
+        return np.concatenate([f, hohmm_object_features(object_states, observe_none)], axis=1)
+    if object_input == "distances":
+        if object_distances is None:
+            raise ValueError("object_input='distances' needs object_distances")
+        return hohmm_features(f, object_distances)
+    raise ValueError(f"object_input must be one of {OBJECT_INPUTS}, got {object_input!r}")
 
 
 def hohmm_features(features, object_distances) -> np.ndarray:

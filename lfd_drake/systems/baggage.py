@@ -716,7 +716,9 @@ class PaHMMRecognizer(LeafSystem):
     state of the recognised behaviour's HRI model, ``-1`` for none), and the response of
     that state for the robot: ``response_theta`` (partner arm angles, 8), ``response_k``
     (partner-minus-user wrist translation in the user's torso frame, 3) and ``response_c``
-    (cooperative fraction in [0, 1]); NaN while none.
+    (cooperative fraction in [0, 1]); NaN while none; ``rest_confidence``: the confidence of
+    the model's rest hypothesis ("user at rest", see
+    :func:`~lfd_drake.learning.pahmm.decide`; NaN for a model without one).
 
     .. pydrake_system::
 
@@ -731,6 +733,7 @@ class PaHMMRecognizer(LeafSystem):
         - response_theta
         - response_k
         - response_c
+        - rest_confidence
 
     Args:
         model: A fitted :class:`~lfd_drake.learning.pahmm.PaHMM`.
@@ -756,7 +759,8 @@ class PaHMMRecognizer(LeafSystem):
                 ("state", 1, lambda r: [r.state]),
                 ("response_theta", model.theta.shape[2], lambda r: r.theta),
                 ("response_k", 3, lambda r: r.k),
-                ("response_c", 1, lambda r: [r.c]))
+                ("response_c", 1, lambda r: [r.c]),
+                ("rest_confidence", 1, lambda r: [r.rest]))
         for name, n, get in outs:
             self.DeclareVectorOutputPort(name, n, self._out(get), tick)
 
