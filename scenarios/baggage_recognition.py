@@ -578,6 +578,7 @@ def run_episode(config: Config, models, seed: int, out_dir: Path, record: bool) 
     else:
         script, logs, info = _episode(config, models, trial_id, seed)
     pa = models["pahmm"]
+    pa.save(out_dir / "pahmm.npz")
     beh = logs["behaviour"][:, 0].astype(int)
     clips = _clips(script, len(beh))
     per = {}
@@ -590,7 +591,8 @@ def run_episode(config: Config, models, seed: int, out_dir: Path, record: bool) 
             "recognised": sorted({pa.names[b] for b in beh if b >= 0}),
             "demo_segments_s": models["segments_s"],
             "cooperative": dict(zip(pa.names, map(bool, pa.cooperative), strict=True)),
-            "sim_wall_s": logs["wall_s"], "figures": ["episode.png"]}
+            "sim_wall_s": logs["wall_s"], "figures": ["episode.png"],
+            "model_files": ["pahmm.npz"]}
 
 
 def _episode_figure(logs, script, pa, path: Path) -> None:
