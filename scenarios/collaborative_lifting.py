@@ -133,6 +133,22 @@ class Config:
             with ``guard_cusum=False`` engage after 0.1 s continuously below the threshold;
             release after 0.5 s continuously 5 nats above it, blend with a 0.1 s time
             constant.
+        guard_release_backoff, guard_quiet_predicted: Two optional release rules against
+            the mid-height release/re-engage cycling (see
+            :class:`~lfd_drake.learning.lifting.AdmittanceParams`), both off by default.
+            ``guard_release_backoff = 2``: each release of a trial doubles the sustained
+            recovery the next one needs (the ``k``-th release needs
+            ``guard_release_s * 2**k``; a re-engagement shows the previous hand-back was
+            premature); binary exponential back-off leaves the first release unchanged and
+            bounds the releases of a lift of length ``T`` to
+            ``floor(log2(T / guard_release_s + 1))`` (3 in 6 s).
+            ``guard_quiet_predicted = True``: the quiet rule releases only while the sample
+            the learned law would command, ``(x, xd_hat, F)``, lies ``guard_release_nats``
+            above the threshold. Both cut the cycling and the time spent pushing up after
+            an abrupt stop, but both also stop the stepwise progress that some follower
+            subjects make through repeated hand-backs (each one lifts the beam a few cm
+            before the subject resists again), which reach the goal band only through
+            those retries; so neither is the default.
         guard_jerk_factor: While the guard blends, the commanded acceleration may be
             jerk-limited to this factor times the largest demonstrated jerk. Default
             ``inf`` (no limit): against a braking partner the limit holds the learned
@@ -183,6 +199,8 @@ class Config:
     guard_engage_s: float = 0.1
     guard_release_nats: float = 5.0
     guard_release_s: float = 0.5
+    guard_release_backoff: float = 1.0
+    guard_quiet_predicted: bool = False
     guard_tau: float = 0.1
     guard_jerk_factor: float = float("inf")
     guard_quiet_force_N: float = 2.0
@@ -512,7 +530,10 @@ def controller_params(config: Config, models: LiftModels, guard: bool) -> Admitt
                                                else 0.0),
                             guard_engage_s=config.guard_engage_s,
                             guard_release_nats=config.guard_release_nats,
-                            guard_release_s=config.guard_release_s, guard_tau=config.guard_tau,
+                            guard_release_s=config.guard_release_s,
+                            guard_release_backoff=config.guard_release_backoff,
+                            guard_quiet_predicted=config.guard_quiet_predicted,
+                            guard_tau=config.guard_tau,
                             guard_max_jerk=config.guard_jerk_factor
                             * models.demo_stats["max_jerk"],
                             guard_quiet_force=config.guard_quiet_force_N,
@@ -873,6 +894,10 @@ def evaluate(config: Config, models: LiftModels, ctx):
                                            for r in abrupt),
             "engage_events_other_trials": int(sum(r["guarded"]["guard_engage_events"]
                                                   for r in others)),
+            "engage_events_abrupt_trials": int(sum(r["guarded"]["guard_engage_events"]
+                                                   for r in abrupt)),
+            "max_engage_events": int(max((r["guarded"]["guard_engage_events"] for r in m),
+                                         default=0)),
         },
         "hmm_vs_gmm": {
             "n_switching_trials": len(switch_trials),

@@ -620,3 +620,96 @@ def test_run_writes_model_file_that_reproduces_the_controller(quick_models, tmp_
             np.testing.assert_array_equal(s[0], s[1])
             engaged |= bool(s[0][8] == 1.0)
         assert engaged == guard
+
+
+def test_guard_release_escalates_after_each_release():
+    """With ``guard_release_backoff = 2`` the k-th release of a trial needs exactly
+    ``guard_release_s * 2**k`` of sustained recovery (20, 40, 80, 160 ticks at 0.1 s and
+    5 ms); with the default factor 1 every release needs ``guard_release_s``."""
+    model = _toy_model()
+    base = dict(guard=True, guard_threshold=-10.0, guard_engage_nats=50.0, guard_tau=0.05,
+                guard_release_s=0.1, max_accel=1e3)
+    ood, inside = (0.95, 0.25, -40.0), (0.9, 0.2, 5.0)
+    assert model.log_likelihood(inside) > -10.0 + 5.0
+    for backoff, want in ((2.0, [20, 40, 80, 160]), (1.0, [20, 20, 20, 20])):
+        p = AdmittanceParams(**base, guard_release_backoff=backoff)
+        assert [p.release_ticks_after(k) for k in range(4)] == want
+        law = AdmittanceLaw(model, p)
+        s = law.initial_state()
+        for k, ticks in enumerate(want):
+            s = law.step(s, *ood)  # one far sample engages (CUSUM level 50 nats)
+            assert s[8] == 1.0 and s[11] == k
+            n = 0
+            while s[8] == 1.0:
+                s = law.step(s, *inside)
+                n += 1
+                assert n <= ticks
+            assert n == ticks and s[11] == k + 1
+    with pytest.raises(ValueError):
+        AdmittanceParams(guard_release_backoff=0.5)
+    with pytest.raises(ValueError):
+        AdmittanceParams(guard_release_backoff=np.inf)
+    with pytest.raises(ValueError):
+        AdmittanceParams().release_ticks_after(-1)
+
+
+def test_guard_predicted_quiet_release():
+    """``guard_quiet_predicted``: at rest with no force the quiet rule hands back only where
+    the sample the learned law would command, ``(x, xd_hat, F)``, is ``guard_release_nats``
+    above the threshold; without the option the quiet rule alone releases."""
+    model = _toy_model()
+    thr, lvl = -10.0, 4.0
+    base = dict(guard=True, guard_threshold=thr, guard_engage_nats=50.0, guard_tau=0.05,
+                guard_release_nats=lvl, guard_release_s=0.1, guard_quiet_force=2.0,
+                guard_quiet_speed=0.03, max_accel=1e3)
+    ood = (0.95, 0.25, -40.0)
+    near = (0.9, 0.0, 1.5)  # at rest next to the data: the law would move as demonstrated
+    far = (1.3, 0.0, 0.5)  # at rest 4 standard deviations above the data
+    for xi, predicted_back in ((near, True), (far, False)):
+        xd_hat = model.query(*xi)["xd_hat"]
+        assert model.log_likelihood(xi) < thr + lvl  # the level rule does not release
+        assert (model.log_likelihood((xi[0], xd_hat, xi[2])) > thr + lvl) == predicted_back
+        for predicted in (False, True):
+            law = AdmittanceLaw(model, AdmittanceParams(**base,
+                                                        guard_quiet_predicted=predicted))
+            s = law.step(law.initial_state(), *ood)
+            for _ in range(law.params.release_ticks):
+                assert s[8] == 1.0
+                s = law.step(s, *xi)
+            assert s[8] == (0.0 if (predicted_back or not predicted) else 1.0)
+
+
+def test_guard_release_backoff_bounds_abrupt_stop_cycling(quick_models):
+    """Closed loop, quick model, an abrupt stop: with the doubling release time the k-th
+    release comes at least ``guard_release_s * 2**k`` after the k-th engagement, so at
+    most ``n = floor(log2((T - t_brake) / guard_release_s + 1))`` releases fit between
+    the brake and the time limit ``T`` and the guard engages at most ``n + 1`` times. Each
+    release hands back to a law that pushes up against the brake, so the time spent
+    pushing up does not grow over the fixed release time."""
+    import dataclasses
+
+    from lfd_drake.scenarios import collaborative_lifting as cl
+
+    cfg, models = quick_models
+    partner = sample_partner(make_rng(3, 11), "abrupt_stop", base=cl.subject_params(cfg, 3))
+    t_brake = partner.switch_times[0] + partner.delay
+    r = cfg.guard_release_s
+    n_max = int(np.floor(np.log2((cfg.trial_duration_s - t_brake) / r + 1.0)))
+    res = {}
+    for backoff in (1.0, 2.0):
+        c = dataclasses.replace(cfg, guard_release_backoff=backoff)
+        ctrl = {"model": models.lifting_gmr(cfg.gmr_mode),
+                "params": cl.controller_params(c, models, guard=True), "hmm": None}
+        tr = cl.simulate(cfg, partner=partner, seed=3, controller=ctrl)
+        res[backoff] = cl.assess(cfg, models, tr, partner), tr
+    out, tr = res[2.0]
+    assert 1 <= out["guard_engage_events"] <= n_max + 1
+    on = np.r_[0.0, tr["guard_on"], 0.0]
+    starts = np.flatnonzero(np.diff(on) > 0.5)
+    ends = np.flatnonzero(np.diff(on) < -0.5)
+    t = np.r_[tr["t"], tr["t"][-1] + cfg.time_step_s]
+    assert t[starts[0]] >= t_brake - 1e-9
+    for k, (i, j) in enumerate(zip(starts, ends, strict=True)):
+        if j < len(tr["t"]):  # released before the time limit
+            assert t[j] - t[i] >= r * 2**k - 2 * cfg.control_dt_s
+    assert out["pushes_up_s"] <= res[1.0][0]["pushes_up_s"] + 1e-9

@@ -473,6 +473,23 @@ class AdmittanceParams:
       a switch; it changes by at most ``dt / guard_tau`` per tick) and is snapped to
       exactly 1 once it is within ``1e-3`` of it after a release, so a trial in which the
       guard never engages is bit-identical to the unguarded controller;
+    * *escalating release*: the ``k``-th release of a trial (``k = 0, 1, ...``) needs
+      ``guard_release_s * guard_release_backoff**k`` of sustained recovery, so every
+      re-engagement -- the evidence that the previous hand-back was premature -- doubles
+      (for ``guard_release_backoff = 2``) the evidence the next one needs. The first
+      release is unchanged; in a trial of length ``T`` at most
+      ``floor(log2(T / guard_release_s + 1))`` releases fit (the hold times sum to
+      ``guard_release_s (2**n - 1)``), so the guard engages at most one time more than
+      that, however long the partner keeps releasing and resisting. Without it a partner
+      who stops at mid-height goes quiet, the quiet rule hands back to a learned law that
+      restarts from rest at a height no demonstration rests at, the partner resists and
+      the guard engages again 0.1-0.3 s later, every ``guard_release_s`` until the end.
+      ``guard_release_backoff = 1`` (default) keeps a fixed release time;
+    * *predicted quiet release* (``guard_quiet_predicted``): the quiet rule counts a tick
+      only if the sample the learned law would command at the current state,
+      ``(x, xd_hat, F)``, lies ``guard_release_nats`` above the threshold -- a hand-back at
+      rest is allowed only where the law's own next move is a demonstrated one, not where
+      it would restart from rest at a height no demonstration rests at. Off by default;
     * *goal hold*: while the guard is engaged and the beam is within ``guard_goal_band`` of
       the taught goal height ``guard_goal_x`` (the mean end height of the demonstrations),
       neither release rule applies: the lift is finished there, the passive follower holds
@@ -500,7 +517,14 @@ class AdmittanceParams:
         guard_engage_s: Sustained time below the threshold that engages the guard when
             ``guard_engage_nats = 0`` (s).
         guard_release_nats: Level hysteresis of the release (nats above the threshold).
-        guard_release_s: Sustained time above the release level that releases it (s).
+        guard_release_s: Sustained time above the release level that releases it (s);
+            the time of the first release of a trial.
+        guard_release_backoff: Growth factor (``>= 1``) of the release time after each
+            release: the ``k``-th release (``k`` releases before it) needs
+            ``guard_release_s * guard_release_backoff**k``; ``1``: fixed time.
+        guard_quiet_predicted: The quiet release also needs
+            ``log p(x, xd_hat, F) > guard_threshold + guard_release_nats`` (the learned
+            law's commanded velocity ``xd_hat`` in place of the measured one).
         guard_tau: Time constant of the blend factor's first-order filter (s).
         guard_damping: Damping ``B_c`` of the passive follower ``xd = F / B_c`` (N s/m).
         guard_max_jerk: While the guard blends (``alpha < 1``) the commanded acceleration
@@ -531,6 +555,8 @@ class AdmittanceParams:
     guard_engage_s: float = 0.1
     guard_release_nats: float = 5.0
     guard_release_s: float = 0.5
+    guard_release_backoff: float = 1.0
+    guard_quiet_predicted: bool = False
     guard_tau: float = 0.1
     guard_damping: float = 60.0
     guard_max_jerk: float = np.inf
@@ -548,6 +574,9 @@ class AdmittanceParams:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if not (np.isfinite(self.guard_release_backoff) and self.guard_release_backoff >= 1.0):
+            raise ValueError(f"guard_release_backoff must be finite and >= 1, got "
+                             f"{self.guard_release_backoff!r}")
         if not self.guard_max_jerk > 0:
             raise ValueError(f"guard_max_jerk must be > 0, got {self.guard_max_jerk!r}")
         if self.dt <= 0 or self.guard_damping <= 0:
@@ -562,8 +591,18 @@ class AdmittanceParams:
 
     @property
     def release_ticks(self) -> int:
-        """``guard_release_s`` in control ticks (at least 1)."""
+        """``guard_release_s`` in control ticks (at least 1): the first release's time."""
         return max(1, int(round(self.guard_release_s / self.dt)))
+
+    def release_ticks_after(self, k: int) -> int:
+        """Control ticks of sustained recovery the release needs after ``k`` releases of
+        the trial: ``guard_release_s * guard_release_backoff**k`` (at least 1)."""
+        if k < 0:
+            raise ValueError(f"k must be >= 0, got {k}")
+        if self.guard_release_backoff == 1.0:
+            return self.release_ticks
+        growth = self.guard_release_backoff ** min(int(k), 1000)
+        return max(1, int(round(min(self.guard_release_s * growth / self.dt, 2.0**62))))
 
 
 class AdmittanceLaw:
@@ -574,7 +613,8 @@ class AdmittanceLaw:
     behaviour, 0 = passive follower), ``xd_hat``, ``x_hat``, ``bad_ticks``, ``guard_on``
     (the latch), ``guard_count`` (while released: the CUSUM statistic ``S`` in nats, or
     the consecutive ticks below the threshold with ``guard_engage_nats = 0``; while engaged:
-    the consecutive ticks towards the release),
+    the consecutive ticks towards the release), ``guard_releases`` (releases so far; sets
+    the next release's time, see ``guard_release_backoff``),
     ``xdd_star`` (the last commanded acceleration), then,
     for the HMM-weighted variant, the ``K`` forward variables.
 
@@ -604,7 +644,7 @@ class AdmittanceLaw:
     """
 
     STATE = ("xd_star", "fault", "p_leader", "log_likelihood", "guard_alpha", "xd_hat",
-             "x_hat", "bad_ticks", "guard_on", "guard_count", "xdd_star")
+             "x_hat", "bad_ticks", "guard_on", "guard_count", "xdd_star", "guard_releases")
 
     def __init__(self, model: LiftingGMR, params: AdmittanceParams, hmm=None):
         self.model = model
@@ -633,7 +673,8 @@ class AdmittanceLaw:
             s[self.n_base:] = np.nan  # forward variable not started
         return s
 
-    def _guard(self, s: np.ndarray, ll: float, x: float, xd: float, f: float) -> None:
+    def _guard(self, s: np.ndarray, ll: float, x: float, xd: float, f: float,
+               xd_hat: float = 0.0) -> None:
         """Latch with level/time hysteresis and the goal hold, then the smooth blend factor
         (in place)."""
         p = self.params
@@ -650,10 +691,15 @@ class AdmittanceLaw:
             s[9] = 0.0
         else:  # passive: count the sustained recovery
             back = ll > p.guard_threshold + p.guard_release_nats or (
-                abs(f) < p.guard_quiet_force and abs(xd) < p.guard_quiet_speed)
+                abs(f) < p.guard_quiet_force and abs(xd) < p.guard_quiet_speed and (
+                    not p.guard_quiet_predicted or self.model.log_likelihood(
+                        (x, xd_hat, f)) > p.guard_threshold + p.guard_release_nats))
             s[9] = s[9] + 1.0 if back else 0.0
-            if s[9] >= self._release:
+            need = (self._release if s[11] == 0.0 else
+                    self.params.release_ticks_after(int(s[11])))
+            if s[9] >= need:
                 s[8], s[9] = 0.0, 0.0
+                s[11] += 1.0
         target = 1.0 - s[8]
         a = s[4] + (target - s[4]) * self._blend
         if target == 1.0 and a > 1.0 - 1e-3:
@@ -690,7 +736,7 @@ class AdmittanceLaw:
         s[2] = float(self.model.leader_mask @ weights) if self.hmm else p_leader
         s[3] = ll
         if p.guard:
-            self._guard(s, ll, x, xd, f)
+            self._guard(s, ll, x, xd, f, xd_hat)
         else:
             s[4] = 1.0
         a = s[4]
