@@ -170,6 +170,10 @@ class Config:
         goal_band_m, settle_speed, max_force_N, jerk_factor, speed_ratio_range, max_dip_m:
             Success definition (see the module docstring).
         dropout: ``(t0, t1)`` force-sensor dropout used by ``run`` (shows hold/flag/recover).
+        partner_height_m: Body height of the human partner drawn in recordings (m). The
+            simulated partners have no body height (only their force behaviour and hand mass
+            enter the physics), so recordings draw one person of this height; it has no
+            effect on the simulation.
     """
 
     time_step_s: float = 5e-3
@@ -212,6 +216,7 @@ class Config:
     speed_ratio_range: tuple = (0.5, 1.6)
     max_dip_m: float = 0.03
     dropout: tuple = (2.0, 2.15)
+    partner_height_m: float = 1.75
 
     @classmethod
     def quick(cls) -> Config:
@@ -229,6 +234,9 @@ class Config:
         unknown = (set(self.behaviour_mix) | set(self.plan)) - set(BEHAVIOURS)
         if unknown:
             raise ValueError(f"unknown behaviours in behaviour_mix: {sorted(unknown)}")
+        if not 1.40 <= self.partner_height_m <= 2.10:  # models.HUMAN_HEIGHT_RANGE
+            raise ValueError(f"partner_height_m must be in [1.40, 2.10], got "
+                             f"{self.partner_height_m}")
         if self.gmr_mode not in ("input", "joint", "mixed"):
             raise ValueError(f"gmr_mode must be 'input', 'joint' or 'mixed', got "
                              f"{self.gmr_mode!r}")
@@ -401,6 +409,11 @@ def simulate(config: Config, *, partner: PartnerParams, seed: int, controller=No
         logs["reference_velocity"] = LogVectorOutput(teacher.GetOutputPort("desired_state"),
                                                      builder, dt)
     if recording is not None:
+        # Visual only: a human of the partner's height whose arm follows the beam end
+        # (own never-simulated plant, no proximity geometry; see add_partner_figure).
+        from lfd_drake.systems.lifting import add_partner_figure
+
+        add_partner_figure(builder, h, config.partner_height_m, x0=config.x0_m)
         recording.add_to_builder(builder, h["scene_graph"])
     diagram = builder.Build()
     simulator = Simulator(diagram)

@@ -713,3 +713,127 @@ def test_guard_release_backoff_bounds_abrupt_stop_cycling(quick_models):
         if j < len(tr["t"]):  # released before the time limit
             assert t[j] - t[i] >= r * 2**k - 2 * cfg.control_dt_s
     assert out["pushes_up_s"] <= res[1.0][0]["pushes_up_s"] + 1e-9
+
+
+def _figure_rig(height_m=1.75, recording=None):
+    from pydrake.systems.framework import DiagramBuilder
+
+    from lfd_drake.systems.lifting import add_partner_figure, build_lift_plant
+
+    builder = DiagramBuilder()
+    h = build_lift_plant(builder)
+    f = add_partner_figure(builder, h, height_m)
+    if recording is not None:
+        recording.add_to_builder(builder, h["scene_graph"])
+    diagram = builder.Build()
+    return diagram, h, f
+
+
+def _hand_and_shoulder(f, q):
+    vis = f["plant"]
+    ctx = vis.CreateDefaultContext()
+    vis.SetPositions(ctx, q)
+    flex = vis.GetJointByName("right_shoulder_flex", f["instance"])
+    p_S = flex.frame_on_parent().CalcPoseInWorld(ctx).translation()
+    return f["hand_frame"].CalcPoseInWorld(ctx).translation(), p_S
+
+
+@pytest.mark.parametrize("height_m", [1.55, 1.75, 1.95])
+def test_partner_figure_arm_ik_reaches_the_beam_end(height_m):
+    """The drawn partner's hand frame (forward kinematics of the posed human model) lands
+    within 1 mm of reachable targets in the arm's plane; unreachable ones get the straight
+    arm pointing at them. The figure adds no proximity geometry and no degree of freedom to
+    the simulated plant."""
+    from pydrake.geometry import Role
+
+    from lfd_drake.systems.lifting import partner_arm_ik
+
+    diagram, h, f = _figure_rig(height_m)
+    fig = f["figure"]
+    end0 = h["plant"].GetFrameByName("end_human", h["beam"]).CalcPoseInWorld(
+        h["plant"].CreateDefaultContext()).translation()
+    # the start pose and the lifted beam (start + up to 0.35 m) are within reach of an
+    # upright person of 1.55-1.75 m (a taller one cannot reach 0.8 m without bending down)
+    for dz in np.linspace(0.0, 0.35, 8) if height_m <= 1.75 else ():
+        target = end0 + [0.0, 0.0, dz]
+        p_H, _ = _hand_and_shoulder(f, fig.positions_for(target))
+        assert np.linalg.norm(p_H - target) < 1e-3
+    # through the ports: the figure follows the simulated plant's beam
+    context = diagram.CreateDefaultContext()
+    plant = h["plant"]
+    plant_ctx = plant.GetMyMutableContextFromRoot(context)
+    for z in (0.8, 0.95, 1.1):
+        plant.SetPositions(plant_ctx, h["rig"], [z])
+        q = fig.get_output_port(0).Eval(fig.GetMyContextFromRoot(context))
+        p_H, _ = _hand_and_shoulder(f, q)
+        p_E = plant.GetFrameByName("end_human", h["beam"]).CalcPoseInWorld(
+            plant_ctx).translation()
+        assert p_E[2] == pytest.approx(z)
+        if height_m <= 1.75:
+            assert np.linalg.norm(p_H - p_E) < 1e-3
+    rng = make_rng(3, 1)
+    _, p_S = _hand_and_shoulder(f, fig.positions_for(end0))
+    reach = f["figure"]._f["l_upper"] + f["figure"]._f["l_lower"]
+    for _ in range(20):  # random reachable targets in the arm's plane
+        ang, d = rng.uniform(-0.3, 2.5), rng.uniform(0.45, 0.99) * reach
+        target = p_S + d * np.array([-np.sin(ang), 0.0, -np.cos(ang)])
+        p_H, _ = _hand_and_shoulder(f, fig.positions_for(target))
+        assert np.linalg.norm(p_H - target) < 1e-3
+    for d in (1.1, 1.5, 3.0):  # unreachable: straight arm towards the target
+        for ang in (0.3, 1.2, 2.0):
+            u = np.array([-np.sin(ang), 0.0, -np.cos(ang)])
+            q = fig.positions_for(p_S + d * reach * u)
+            assert q[f["figure"]._f["i_elbow"]] == pytest.approx(0.0, abs=1e-9)
+            p_H, _ = _hand_and_shoulder(f, q)
+            np.testing.assert_allclose(p_H - p_S, reach * u, atol=1e-6)
+    # the planar IK itself: too far -> straight, reachable flag
+    q1, q2, ok = partner_arm_ik(2.0, 0.0, 0.3, 0.3)
+    assert not ok and q2 == 0.0 and q1 == pytest.approx(np.pi / 2)
+    q1, q2, ok = partner_arm_ik(0.3, -0.3, 0.3, 0.3)
+    assert ok and q2 > 0.0
+    inspector = h["scene_graph"].model_inspector()
+    vis = f["plant"]
+    n_proximity = sum(
+        inspector.NumGeometriesForFrameWithRole(vis.GetBodyFrameIdOrThrow(b), Role.kProximity)
+        for b in vis.GetBodyIndices(f["instance"]))
+    assert n_proximity == 0
+    assert h["plant"].num_positions() == 1 and h["plant"].num_velocities() == 1
+
+
+def test_partner_figure_is_drawn_in_recordings():
+    from lfd_drake.systems.recording import Recording
+
+    with Recording() as rec:
+        diagram, h, f = _figure_rig(1.75, recording=rec)
+        context = diagram.CreateDefaultContext()
+        diagram.ForcedPublish(context)
+        assert rec.meshcat.HasPath("/drake/visualizer/partner_figure")
+        assert "partner_figure" not in rec.shown_instances(h["plant"])  # not a simulated body
+
+
+def test_recording_leaves_episode_metrics_unchanged(quick_models, tmp_path):
+    """``run_episode`` with the recording (and the drawn partner) gives the same numbers as
+    without it."""
+    from lfd_drake.scenarios import collaborative_lifting as cl
+
+    cfg, models = quick_models
+    plain = cl.run_episode(cfg, models, 1, tmp_path / "plain", record=False)
+    rec = cl.run_episode(cfg, models, 1, tmp_path / "rec", record=True)
+    assert (tmp_path / "rec" / "recording.html").stat().st_size > 10_000
+
+    def numbers(m, prefix=""):
+        out = {}
+        for k, v in m.items():
+            if isinstance(v, dict):
+                out.update(numbers(v, f"{prefix}{k}."))
+            elif isinstance(v, bool | int | float) and "real_time" not in k \
+                    and "wall" not in k and not k.endswith("_us"):
+                out[prefix + k] = v
+            elif isinstance(v, list | tuple) and all(isinstance(x, int | float) for x in v):
+                out[prefix + k] = list(v)
+        return out
+
+    a, b = numbers(plain), numbers(rec)
+    assert set(a) == set(b) and len(a) > 5
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
