@@ -439,6 +439,13 @@ def test_model_file_roundtrip(tmp_path):
                      {**params, "lifting_format": LIFTING_FORMAT + 1})
     with pytest.raises(ModelFileError, match="lifting_format"):
         load_lifting_model(p9)
+    # a file missing a calibration entry or an array: a clear ModelFileError, not KeyError
+    no_engage = {k: v for k, v in params.items() if k != "guard_engage_nats"}
+    with pytest.raises(ModelFileError, match="guard_engage_nats"):
+        load_lifting_model(save_arrays(tmp_path / "noeng", "LiftingModel", arrays, no_engage))
+    no_trans = {k: v for k, v in arrays.items() if k != "transmat"}
+    with pytest.raises(ModelFileError, match="transmat"):
+        load_lifting_model(save_arrays(tmp_path / "notrans", "LiftingModel", no_trans, params))
     with pytest.raises(ValueError):
         GuardCalibration(-3.5, -1.0)
 

@@ -33,7 +33,9 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy import linalg
@@ -660,7 +662,8 @@ class AdmittanceLaw:
             self._trans = trans
         self.hmm = hmm is not None
         self.size = self.n_base + (k if self.hmm else 0)
-        self._engage, self._release = params.engage_ticks, params.release_ticks
+        self._engage = params.engage_ticks
+        self._release_ticks = lru_cache(maxsize=64)(params.release_ticks_after)
         self._blend = min(1.0, params.dt / params.guard_tau) if params.guard_tau > 0 else 1.0
         self._decay = float(np.exp(-params.dt / max(params.guard_tau, params.dt)))
 
@@ -695,9 +698,7 @@ class AdmittanceLaw:
                     not p.guard_quiet_predicted or self.model.log_likelihood(
                         (x, xd_hat, f)) > p.guard_threshold + p.guard_release_nats))
             s[9] = s[9] + 1.0 if back else 0.0
-            need = (self._release if s[11] == 0.0 else
-                    self.params.release_ticks_after(int(s[11])))
-            if s[9] >= need:
+            if s[9] >= self._release_ticks(int(s[11])):
                 s[8], s[9] = 0.0, 0.0
                 s[11] += 1.0
         target = 1.0 - s[8]
@@ -989,24 +990,21 @@ class GuardCalibration:
             raise ValueError(f"goal_x must be finite or nan, got {self.goal_x!r}")
 
 
-class LiftingModelFile(tuple):
-    """What :func:`load_lifting_model` returns: ``(gmr, hmm, guard, extra)``.
+class LiftingModelFile(NamedTuple):
+    """What :func:`load_lifting_model` returns.
 
-    A named 4-tuple: ``gmr`` (the merged :class:`GMR`), ``hmm`` (``(startprob,
-    transmat)``), ``guard`` (:class:`GuardCalibration`) and ``extra`` (``dict``: the
-    caller's additional JSON parameters and arrays stored with :func:`save_lifting_model`,
-    ``{"params": {...}, "arrays": {...}}``).
+    Attributes:
+        gmr: The merged :class:`GMR`.
+        hmm: ``(startprob, transmat)``.
+        guard: :class:`GuardCalibration`.
+        extra: The caller's additional JSON parameters and arrays stored with
+            :func:`save_lifting_model`, ``{"params": {...}, "arrays": {...}}``.
     """
 
-    __slots__ = ()
-
-    def __new__(cls, gmr, hmm, guard, extra):
-        return super().__new__(cls, (gmr, hmm, guard, extra))
-
-    gmr = property(lambda self: self[0])
-    hmm = property(lambda self: self[1])
-    guard = property(lambda self: self[2])
-    extra = property(lambda self: self[3])
+    gmr: GMR
+    hmm: tuple
+    guard: GuardCalibration
+    extra: dict
 
 
 def save_lifting_model(path: str | Path, gmr: GMR, hmm, guard: GuardCalibration,
@@ -1065,16 +1063,20 @@ def load_lifting_model(path: str | Path) -> LiftingModelFile:
     if not isinstance(fmt, int) or not 1 <= fmt <= LIFTING_FORMAT:
         raise ModelFileError(f"{path}: lifting_format {fmt!r} is not supported (this version "
                              f"reads 1..{LIFTING_FORMAT})")
-    gmr = GMR.from_params(arrays["weights"], arrays["means"], arrays["covariances"],
-                          arrays["component_source"], n_samples=int(params["n_samples"]))
-    if fmt == 1:
-        guard = GuardCalibration(float(params["guard_threshold"]))
-    else:
-        goal = params.get("guard_goal_x")
-        guard = GuardCalibration(float(params["guard_threshold"]),
-                                 float(params["guard_engage_nats"]),
-                                 float("nan") if goal is None else float(goal))
+    try:
+        gmr = GMR.from_params(arrays["weights"], arrays["means"], arrays["covariances"],
+                              arrays["component_source"], n_samples=int(params["n_samples"]))
+        hmm = (arrays["startprob"], arrays["transmat"])
+        if fmt == 1:
+            guard = GuardCalibration(float(params["guard_threshold"]))
+        else:
+            goal = params.get("guard_goal_x")
+            guard = GuardCalibration(float(params["guard_threshold"]),
+                                     float(params["guard_engage_nats"]),
+                                     float("nan") if goal is None else float(goal))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ModelFileError(f"{path}: invalid LiftingModel contents ({exc!r})") from exc
     extra = {"params": dict(params.get("extra", {})),
              "arrays": {k[len("extra__"):]: v for k, v in arrays.items()
                         if k.startswith("extra__")}}
-    return LiftingModelFile(gmr, (arrays["startprob"], arrays["transmat"]), guard, extra)
+    return LiftingModelFile(gmr, hmm, guard, extra)

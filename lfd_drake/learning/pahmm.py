@@ -1169,6 +1169,8 @@ class PaHMM(_HMMBank):
         if self.rest_obj_emission is not None and \
                 self.rest_obj_emission.shape != (N_OBJECT_STATES,):
             raise ValueError(f"rest_obj_emission must have shape ({N_OBJECT_STATES},)")
+        self._rest_obj_log_b = None if self.rest_obj_emission is None else \
+            np.log(self.rest_obj_emission).reshape(-1, 1, 1)
         M, N, _ = self.means.shape
         if len(self.names) != M:
             raise ValueError(f"{len(self.names)} names for {M} behaviours")
@@ -1341,7 +1343,7 @@ class PaHMM(_HMMBank):
         unobserved, as :meth:`object_log_b`, or without a rest model)."""
         if self.rest_obj_emission is None or self.object_log_b(symbol) is None:
             return None
-        return np.log(self.rest_obj_emission[int(symbol)]).reshape(1, 1)
+        return self._rest_obj_log_b[int(symbol)]
 
     def step(self, features, object_symbol: int, state=None) -> Recognition:
         """One tick: 16-D features (NaN allowed) and object state (``-1``: not observed).
