@@ -64,6 +64,8 @@ LABELS = {"pahmm": "PAHMM", "hohmm": "HOHMM", "hrihmm": "HRIHMM",
 SINGLE_LAYER = ("hohmm", "hohmm_distances")
 #: Scorings besides the main one (see :func:`_score_clips`).
 OTHER_SCORINGS = ("interval", "instances", "argmax", "threshold")
+#: The main scoring split by what the object window holds (see :func:`shared_object_window`).
+WINDOW_SCORINGS = ("shared_window", "informative_window")
 #: Table III of the paper, rows take/give/wave/none, columns actual take/give/wave (%).
 PAPER_CONFUSION = {
     "pahmm": [[83, 0, 0], [0, 100, 0], [17, 0, 100], [0, 0, 0]],
@@ -309,7 +311,9 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
         single[key] = SingleLayerHMM.fit(
             pahmm.names, segs, pahmm.cooperative, config.n_states, config.min_covar,
             config.window, seed=seed, label=key, object_input=inp,
-            observe_none=pahmm.observe_none, rest=rest).with_settings(
+            observe_none=pahmm.observe_none, rest=rest,
+            rest_groups=details["rest_object_states"] if config.rest_model else None
+        ).with_settings(
                 none_threshold=config.none_threshold)
     hrihmm = SingleLayerHMM.from_pahmm(pahmm)
     bar.update()
@@ -367,6 +371,25 @@ def user_moving(true_skeleton, rest_tol: float = 0.25, latency: int = 2) -> np.n
     sk = np.asarray(true_skeleton, dtype=float).reshape(-1, 7, 3)
     away = away_from_rest(arm_angles(sk), 30.0, rest_tol)
     return np.concatenate([np.zeros(latency, dtype=bool), away])[:len(away)]
+
+
+def shared_object_window(object_states, window: int) -> np.ndarray:
+    """``(T,)`` bool: the object window of each tick holds nothing that tells the two
+    hand-overs apart.
+
+    The window is the last ``window`` frames of the clip up to and including the tick (the
+    frames the object layer's score covers, :class:`~lfd_drake.learning.pahmm.WindowScorer`);
+    it is *shared* when every observed object state in it is *between* (3) -- the middle of a
+    hand-over, which take (user -> between -> partner) and give (partner -> between -> user)
+    both contain -- or no state was observed (misses, 0). Such a window scores take and give
+    alike in the object layer, whatever came before it.
+    """
+    o = np.asarray(object_states, dtype=int)
+    telling = (o != 3) & (o > 0)
+    c = np.concatenate([[0], np.cumsum(telling)])
+    t = np.arange(len(o))
+    lo = np.maximum(0, t - int(window) + 1)
+    return (c[t + 1] - c[lo]) == 0
 
 
 def _decide_series(ll_h, n_h, ll_o, n_o, gamma, cand, min_obs, thr, dim, rest_h=None,
@@ -432,8 +455,11 @@ def _score_clips(models, clips, feats, obj, dist, gammas, window, moving=None,
                 **{m: np.zeros((4, 3)) for m in MODELS if m != "pahmm"}}
 
     out, full, inst, amax, thr_only = empty(), empty(), empty(), empty(), empty()
+    shared_c, informative_c = empty(), empty()
     for name, a, b in clips:
         mask = None if moving is None else moving[a:b]
+        shared = shared_object_window(obj[a:b], window)
+        scored = np.ones(b - a, dtype=bool) if mask is None else np.asarray(mask, bool)
         ws = pa.window_scores(feats[a:b], obj[a:b])
         preds = {}
         hs = {k: sl.window_scores(sl.observations(feats[a:b], obj[a:b], dist[a:b]))
@@ -461,11 +487,13 @@ def _score_clips(models, clips, feats, obj, dist, gammas, window, moving=None,
                     _count(pred, name, names, dst[m][g] if g is not None else dst[m], skip,
                            mask)
         for (m, g), pred in preds.items():
-            for dst, msk in ((out, mask), (full, None)):
+            for dst, msk in ((out, mask), (full, None), (shared_c, scored & shared),
+                             (informative_c, scored & ~shared)):
                 _count(pred, name, names, dst[m][g] if g is not None else dst[m], skip, msk)
             (inst[m][g] if g is not None else inst[m])[
                 _vote(pred, names, skip, mask), COOPERATIVE.index(name)] += 1
     out["interval"], out["instances"] = full, inst
+    out["shared_window"], out["informative_window"] = shared_c, informative_c
     if argmax:
         out["argmax"], out["threshold"] = amax, thr_only
     return out
@@ -553,7 +581,7 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         **info,
         "confusion": _at_gamma(main, config.gamma),
         **{f"confusion_{k}": _at_gamma(main[k], config.gamma)
-           for k in OTHER_SCORINGS},
+           for k in (*OTHER_SCORINGS, *WINDOW_SCORINGS)},
         "gamma_sweep": {str(g): main["pahmm"][g] for g in gammas},
         "window_sweep": {str(w): _at_gamma(by_window[w], config.gamma) for w in windows},
         "noise_sweep": {str(k): v for k, v in noise.items()},
@@ -640,6 +668,13 @@ def _accuracy(counts) -> float:
     return float(np.mean(np.diag(_percent(counts)[:3])) / 100.0)
 
 
+def _diagonal_or_none(counts) -> list:
+    """Per-behaviour accuracy (fraction), ``None`` for a behaviour with no counted tick."""
+    c = np.asarray(counts, dtype=float)
+    n = c.sum(axis=0)
+    return [float(c[i, i] / n[i]) if n[i] > 0 else None for i in range(len(COOPERATIVE))]
+
+
 def evaluate(config: Config, models, ctx):
     """Table III: confusion of PaHMM, HOHMM and HRIHMM over 5 participants x 3 locations."""
     from lfd_drake.eval.report import Report
@@ -669,16 +704,25 @@ def evaluate(config: Config, models, ctx):
         conf["pahmm_calibrated"] = np.sum([np.asarray(r["gamma_sweep"][gamma_star])
                                            for r in ok], axis=0)
     metrics["confusion"] = {m: (_percent(c) / 100.0).tolist() for m, c in conf.items()}
-    # The same over every tick of the scripted intervals (rest ticks included) and with one
-    # vote per behaviour instance.
-    for k in OTHER_SCORINGS:
+    # The same over every tick of the scripted intervals (rest ticks included), with one
+    # vote per behaviour instance, ..., and split by the object window's content (mean
+    # accuracy over the behaviours that have counted ticks).
+    for k in (*OTHER_SCORINGS, *WINDOW_SCORINGS):
         ck = {m: np.sum([np.asarray(r[f"confusion_{k}"][m]) for r in ok], axis=0)
               for m in MODELS}
         metrics[f"confusion_{k}"] = {m: (_percent(c) / 100.0).tolist() for m, c in ck.items()}
-        metrics[f"accuracy_{k}"] = {m: _accuracy(c) for m, c in ck.items()}
+        metrics[f"accuracy_{k}"] = {
+            m: float(np.mean([v for v in _diagonal_or_none(c) if v is not None] or [0.0]))
+            for m, c in ck.items()}
         metrics[f"per_behaviour_accuracy_{k}"] = {
-            m: dict(zip(COOPERATIVE, (np.diag(_percent(c)[:3]) / 100.0).tolist(),
-                        strict=True)) for m, c in ck.items()}
+            m: dict(zip(COOPERATIVE, _diagonal_or_none(c), strict=True))
+            for m, c in ck.items()}
+    # Share of the scored ticks whose object window is shared by the two hand-overs.
+    n_shared = np.sum([np.asarray(r["confusion_shared_window"]["pahmm"]) for r in ok],
+                      axis=0).sum(axis=0)
+    metrics["shared_window_share"] = dict(zip(
+        COOPERATIVE, (n_shared / np.maximum(conf["pahmm"].sum(axis=0), 1.0)).tolist(),
+        strict=True))
     metrics["confusion_counts"] = {m: c.astype(int).tolist() for m, c in conf.items()}
     metrics["accuracy"] = {m: _accuracy(c) for m, c in conf.items()}
     metrics["per_behaviour_accuracy"] = {
@@ -776,6 +820,19 @@ def _markdown(config: Config, metrics: dict) -> str:
             pb = metrics[f"per_behaviour_accuracy_{k}"][m]
             cells.append(f"{100 * metrics[f'accuracy_{k}'][m]:.1f}% ("
                          + "/".join(f"{100 * pb[b]:.0f}" for b in COOPERATIVE) + ")")
+        lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+    share = metrics["shared_window_share"]
+    lines += ["", "Accuracy (take / give / wave, %) split by what the object window (the last "
+              f"F = {config.window} frames) holds: *shared* -- only *between* or missed "
+              "detections, the middle of a hand-over that take and give both contain, so the "
+              "object layer scores them alike -- or *informative*. Shared windows are "
+              + " / ".join(f"{100 * share[b]:.0f}" for b in COOPERATIVE)
+              + " % of the scored take / give / wave ticks.", "",
+              "| model | shared window | informative window |", "|---|---|---|"]
+    for m in MODELS:
+        cells = ["/".join("—" if (v := metrics[f"per_behaviour_accuracy_{k}"][m][b]) is None
+                          else f"{100 * v:.1f}" for b in COOPERATIVE)
+                 for k in WINDOW_SCORINGS]
         lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
     lines += ["", f"Recogniser cost: {metrics['recognizer_step_us']:.0f} µs per tick "
               f"(M = 4, N = {config.n_states}, F = {config.window}).", "",

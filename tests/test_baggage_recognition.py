@@ -380,6 +380,17 @@ def test_quick_evaluation_one_participant(models, tmp_path):
             assert ck.shape == (4, 3)
             np.testing.assert_allclose(ck.sum(axis=0), 1.0)
             assert m[f"accuracy_{k}"][key] == pytest.approx(np.mean(np.diag(ck[:3])))
+    # The split by object-window content partitions the main counts.
+    share = m["shared_window_share"]
+    assert set(share) == {"take", "give", "wave"}
+    assert 0.0 < share["take"] < 1.0 and share["wave"] == 0.0
+    assert m["per_behaviour_accuracy_shared_window"]["pahmm"]["wave"] is None
+    for b in ("take", "give"):
+        main = m["per_behaviour_accuracy"]["pahmm"][b]
+        sh = m["per_behaviour_accuracy_shared_window"]["pahmm"][b]
+        inf = m["per_behaviour_accuracy_informative_window"]["pahmm"][b]
+        if sh is not None:  # the main accuracy is the share-weighted mix of the two
+            assert main == pytest.approx(share[b] * sh + (1 - share[b]) * inf, abs=1e-9)
     # With gamma chosen on other participants, each behaviour is recognised on most ticks.
     cal = np.asarray(m["confusion"]["pahmm_calibrated"])
     assert np.all(np.diag(cal[:3]) > 0.5), np.diag(cal[:3])
@@ -497,6 +508,18 @@ def test_count_uses_the_mask():
     # Ticks 1, 2, 4, 5 counted: take, give, none, wave in the "give" column.
     np.testing.assert_array_equal(counts[:, 1], [1, 1, 1, 1])
     assert counts[:, [0, 2]].sum() == 0
+
+
+def test_shared_object_window_known_sequence():
+    # user, between x3, miss, between, partner; window 3: shared while the last 3 frames
+    # hold only between (3) or misses (0).
+    o = np.array([1, 3, 3, 3, 0, 3, 2])
+    np.testing.assert_array_equal(sc.shared_object_window(o, 3),
+                                  [False, False, False, True, True, True, False])
+    # Window 1: the frame itself; a window longer than the clip covers it from the start.
+    np.testing.assert_array_equal(sc.shared_object_window(o, 1), (o == 3) | (o == 0))
+    assert not sc.shared_object_window(o, 100).any()
+    assert sc.shared_object_window(np.array([0, 0, 3]), 100).all()
 
 
 def test_instance_vote_ignores_none_ticks():
@@ -629,6 +652,64 @@ def test_decide_with_rest_hypothesis():
     assert m == -1
 
 
+def test_grouped_rest_model_known_values_and_density():
+    from scipy.stats import multivariate_normal
+
+    from lfd_drake.learning.pahmm import fit_rest_model
+
+    # Two joints and a one-hot object column; the bag with the user (1) in 3 rest frames,
+    # with the partner (2) in 1, and missed (0) in 1 (left out of the grouping).
+    z = np.array([[0.0, 1.0, 1.0], [0.2, 1.2, 1.0], [0.1, 0.8, 1.0], [1.0, 0.0, -1.0],
+                  [5.0, 5.0, np.nan]])
+    g = np.array([1, 1, 1, 2, 0])
+    mean, var, emis, w = fit_rest_model(z, None, tied_variance=np.full(3, 0.04),
+                                        groups=g)
+    np.testing.assert_allclose(mean, [[0.1, 1.0, 1.0], [1.0, 0.0, -1.0]])
+    np.testing.assert_allclose(w, [0.75, 0.25])
+    np.testing.assert_allclose(var, 0.05)  # floored at min_covar
+    assert emis is None
+    with pytest.raises(ValueError, match="one entry per rest frame"):
+        fit_rest_model(z, groups=g[:3])
+    # The single-layer model's rest emission is the mixture density (scipy as oracle).
+    D = 3
+    sl = SingleLayerHMM(("a",), np.ones((1, 1)), np.ones((1, 1, 1)), np.zeros((1, 1, D)),
+                        np.ones((1, 1, D)), np.zeros(D), np.ones(D), [True],
+                        rest_mean=mean, rest_variance=var, rest_weights=w)
+    x = np.array([0.5, 0.4, 0.1])
+    ref = np.log(sum(wk * multivariate_normal(mk, np.diag(var)).pdf(x)
+                     for wk, mk in zip(w, mean, strict=True)))
+    assert sl.rest_log_b(x)[0, 0] == pytest.approx(ref, rel=1e-12)
+    # A missing column is marginalised in every component.
+    x2 = np.array([0.5, np.nan, 0.1])
+    ref2 = np.log(sum(wk * multivariate_normal(mk[[0, 2]], np.diag(var[[0, 2]])).pdf(x2[[0, 2]])
+                      for wk, mk in zip(w, mean, strict=True)))
+    assert sl.rest_log_b(x2)[0, 0] == pytest.approx(ref2, rel=1e-12)
+    # Shapes are checked.
+    args = (("a",), np.ones((1, 1)), np.ones((1, 1, 1)), np.zeros((1, 1, D)),
+            np.ones((1, 1, D)), np.zeros(D), np.ones(D), [True])
+    with pytest.raises(ValueError, match="rest_weights"):
+        SingleLayerHMM(*args, rest_mean=mean, rest_variance=var)
+    with pytest.raises(ValueError, match="rest_weights"):
+        SingleLayerHMM(*args, rest_mean=mean, rest_variance=var, rest_weights=[0.5, 0.6])
+
+
+def test_hohmm_user_at_rest_is_none_wherever_the_bag_is(models):
+    """HOHMM's rest hypothesis explains a resting user with the bag at either person (its
+    one-state predecessor lost every such window to a behaviour)."""
+    ho = models["hohmm"]
+    assert ho.rest_mean.ndim == 2 and len(ho.rest_weights) == len(ho.rest_mean)
+    pa = models["pahmm"]
+    x_rest = pa.rest_mean * pa.feature_std + pa.feature_mean
+    rng = np.random.default_rng(8)
+    for where in (1, 2):  # with the user / with the partner
+        ho.reset()
+        for _ in range(30):
+            x = ho.observations((x_rest + rng.normal(0, 0.05, 16) * pa.feature_std)[None],
+                                [where])[0]
+            rec = ho.step(x)
+        assert rec.behaviour == -1 and rec.rest > rec.confidence.max(), (where, rec)
+
+
 def test_user_at_rest_is_none_online(models):
     pa = models["pahmm"]
     x_rest = pa.rest_mean * pa.feature_std + pa.feature_mean
@@ -672,6 +753,8 @@ def test_rest_model_save_load_and_port(models, tmp_path):
     np.testing.assert_array_equal(q.rest_obj_emission, pa.rest_obj_emission)
     h = SingleLayerHMM.load(models["hohmm"].save(tmp_path / "ho_rest"))
     np.testing.assert_array_equal(h.rest_mean, models["hohmm"].rest_mean)
+    np.testing.assert_array_equal(h.rest_weights, models["hohmm"].rest_weights)
+    assert h.with_settings(window=10).rest_weights is not None
     b = DiagramBuilder()
     rec = b.AddNamedSystem("recognizer", PaHMMRecognizer(pa))
     x_rest = pa.rest_mean * pa.feature_std + pa.feature_mean

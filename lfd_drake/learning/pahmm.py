@@ -845,7 +845,7 @@ def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
 
 
 def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 0.05,
-                   observe_none: bool = False, emission_floor: float = 0.05):
+                   observe_none: bool = False, emission_floor: float = 0.05, groups=None):
     """The rest (null) hypothesis from the demonstration's frames where the user is at rest.
 
     Rest is one stationary pose (arms down, angular velocities ~0), so each layer's rest
@@ -857,6 +857,17 @@ def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 
       behaviours' tied variance when given (the same metric: comparing rest with a behaviour
       is comparing distances to the demonstrated means), else the rest frames' own variance,
       floored at ``min_covar``.
+    * ``groups`` (single-layer models whose vector also holds the object input): the
+      object state of each rest frame. At rest the bag is wherever the last behaviour left
+      it -- with the user at one rest, with the partner at another -- so the object columns
+      of the rest frames are multi-modal, and one Gaussian at their mean with the tied
+      variance (at the floor for one-hot columns) explains none of them: the one-state rest
+      model of HOHMM gave its own rest frames 26-63 nats per frame less than a behaviour
+      state, so it never won. With ``groups`` the rest state's emission is a mixture with
+      one component per observed group value (``observe_none`` as for the symbols): mean of
+      that group's frames, the same variance, weight the group's share of the grouped
+      frames -- the Gaussian counterpart of the object layer's histogram below. ``mean``
+      is then ``(K, D)`` and the weights are returned as a fourth value.
     * Object layer: the histogram of the object symbols seen at rest (missed detections
       left out unless ``observe_none``, as for the behaviours), one pseudo-count per symbol,
       mixed with the uniform distribution like :func:`fit_left_right_categorical`. At rest
@@ -864,7 +875,8 @@ def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 
       uninformative, as it should be.
 
     Returns:
-        ``(mean (D,), variance (D,), object emission (N_OBJECT_STATES,) or None)``.
+        ``(mean (D,), variance (D,), object emission (N_OBJECT_STATES,) or None)``, or with
+        ``groups`` ``(mean (K, D), variance (D,), object emission or None, weights (K,))``.
     """
     z = np.asarray(z_rest, dtype=float)
     if z.ndim != 2 or len(z) == 0 or not np.isfinite(z).any(axis=1).any():
@@ -874,6 +886,23 @@ def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 
         mean = np.nanmean(z, axis=0)
         own = np.nanmean((z - mean) ** 2, axis=0)
     mean = np.where(np.isfinite(mean), mean, 0.0)
+    weights = None
+    if groups is not None:
+        g = np.asarray(groups, dtype=int).reshape(-1)
+        if g.shape != (len(z),):
+            raise ValueError(f"groups must have one entry per rest frame ({len(z)}), got "
+                             f"{g.shape}")
+        values = [v for v in np.unique(g[g >= (0 if observe_none else 1)])
+                  if np.isfinite(z[g == v]).any()]
+        if values:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                comp = np.stack([np.nanmean(z[g == v], axis=0) for v in values])
+            mean = np.where(np.isfinite(comp), comp, mean)  # a column unseen in a group
+            counts = np.array([np.sum(g == v) for v in values], dtype=float)
+            weights = counts / counts.sum()
+        else:
+            mean, weights = mean[None], np.ones(1)
     if tied_variance is not None:
         var = np.maximum(np.asarray(tied_variance, dtype=float), min_covar)
     else:
@@ -885,6 +914,8 @@ def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 
         emis = np.ones(N_OBJECT_STATES) + np.bincount(x, minlength=N_OBJECT_STATES)
         emis /= emis.sum()
         emis = (1.0 - emission_floor) * emis + emission_floor / N_OBJECT_STATES
+    if weights is not None:
+        return mean, var, emis, weights
     return mean, var, emis
 
 
@@ -1048,18 +1079,37 @@ class _HMMBank:
         self.window = int(window)
         self._window_start = np.full((M, N), 1.0 / N)  # for anchored=False
 
-    def _init_rest(self, rest_mean, rest_variance, use_rest: bool) -> None:
-        """The rest (null) hypothesis of the Gaussian layer: one state, ``N(rest_mean,
-        rest_variance)`` in standardised units (``None``: no rest model)."""
+    def _init_rest(self, rest_mean, rest_variance, use_rest: bool,
+                   rest_weights=None) -> None:
+        """The rest (null) hypothesis of the Gaussian layer, in standardised units
+        (``None``: no rest model): one state with emission ``N(rest_mean, rest_variance)``,
+        or, with ``rest_mean`` of shape ``(K, D)`` and ``rest_weights`` ``(K,)``, the mixture
+        ``sum_k w_k N(rest_mean[k], rest_variance)`` (see :func:`fit_rest_model`'s
+        ``groups``)."""
         if (rest_mean is None) != (rest_variance is None):
             raise ValueError("rest_mean and rest_variance must be given together")
         D = self.means.shape[2]
         self.rest_mean = None if rest_mean is None else np.asarray(rest_mean, dtype=float)
         self.rest_variance = None if rest_variance is None else \
             np.asarray(rest_variance, dtype=float)
-        if self.rest_mean is not None and (self.rest_mean.shape != (D,) or
-                                           self.rest_variance.shape != (D,)):
-            raise ValueError(f"rest_mean and rest_variance must have shape ({D},)")
+        self.rest_weights = None if rest_weights is None else \
+            np.asarray(rest_weights, dtype=float)
+        if self.rest_mean is not None:
+            mixture = self.rest_mean.ndim == 2
+            if self.rest_mean.shape[-1:] != (D,) or self.rest_mean.ndim not in (1, 2) or \
+                    self.rest_variance.shape != (D,):
+                raise ValueError(f"rest_mean must have shape ({D},) or (K, {D}) and "
+                                 f"rest_variance ({D},)")
+            if mixture != (self.rest_weights is not None) or (mixture and (
+                    self.rest_weights.shape != self.rest_mean.shape[:1] or
+                    np.any(self.rest_weights <= 0) or
+                    not np.isclose(self.rest_weights.sum(), 1.0))):
+                raise ValueError("a (K, D) rest_mean needs positive rest_weights (K,) summing "
+                                 "to 1, and a (D,) rest_mean none")
+            if mixture:
+                self._rest_log_w = np.log(self.rest_weights)
+        elif self.rest_weights is not None:
+            raise ValueError("rest_weights given without rest_mean")
         self.use_rest = bool(use_rest)
 
     @property
@@ -1077,8 +1127,13 @@ class _HMMBank:
         if self.rest_mean is None or not np.isfinite(x).any():
             return None
         z = (x - self.feature_mean) / self.feature_std
-        return diag_gaussian_log_emissions(z, self.rest_mean[None, None],
-                                           self.rest_variance[None, None])
+        if self.rest_weights is None:
+            return diag_gaussian_log_emissions(z, self.rest_mean[None, None],
+                                               self.rest_variance[None, None])
+        lc = diag_gaussian_log_emissions(z, self.rest_mean, self.rest_variance[None])
+        lc += self._rest_log_w
+        top = lc.max()
+        return np.array([[top + np.log(np.exp(lc - top).sum())]])
 
     def gaussian_log_b(self, x) -> np.ndarray | None:
         """``(M, N)`` log-emissions of one raw observation, ``None`` if it is all missing."""
@@ -1451,7 +1506,8 @@ class SingleLayerHMM(_HMMBank):
                  feature_std, cooperative, *, window: int = 30, min_observed: int = 5,
                  none_threshold: float = 0.5, label: str = "hmm", anchored: bool = True,
                  object_input: str = "none", observe_none: bool = False,
-                 use_rest: bool = True, rest_mean=None, rest_variance=None):
+                 use_rest: bool = True, rest_mean=None, rest_variance=None,
+                 rest_weights=None):
         if object_input not in OBJECT_INPUTS:
             raise ValueError(f"object_input must be one of {OBJECT_INPUTS}, got "
                              f"{object_input!r}")
@@ -1461,7 +1517,7 @@ class SingleLayerHMM(_HMMBank):
         self.observe_none = bool(observe_none)
         self._init_gaussian(startprobs, transmats, means, variances, feature_mean,
                             feature_std, window)
-        self._init_rest(rest_mean, rest_variance, use_rest)
+        self._init_rest(rest_mean, rest_variance, use_rest, rest_weights)
         self.cooperative = np.asarray(cooperative, dtype=bool)
         self.min_observed = int(min_observed)
         self.none_threshold = float(none_threshold)
@@ -1481,23 +1537,28 @@ class SingleLayerHMM(_HMMBank):
     def fit(cls, names: Sequence[str], segments: Sequence[np.ndarray], cooperative,
             n_states: int = 20, min_covar: float = 0.05, window: int = 30, seed: int = 0,
             label: str = "hohmm", tied_variance: bool = True, object_input: str = "state",
-            observe_none: bool = False, rest=None) -> SingleLayerHMM:
+            observe_none: bool = False, rest=None, rest_groups=None) -> SingleLayerHMM:
         """Fit one left-right diagonal Gaussian HMM per raw observation segment (built with
         :meth:`observations` for the given ``object_input``), standardised with the mean
         and standard deviation of the complete frames; variances tied over all states and
         behaviours as for the PaHMM and missing values (dropouts, unobserved object
         states) interpolated for Baum-Welch, see :func:`_fit_gaussian_lr`. ``rest``: raw
         observations of the frames where the user is at rest, for the rest hypothesis
-        (:func:`fit_rest_model`; ``None``: none)."""
+        (:func:`fit_rest_model`; ``None``: none); ``rest_groups``: the object state of each
+        of those frames, which makes the rest emission a mixture over where the bag was
+        (pass it whenever the vector holds an object input)."""
         segs = [np.asarray(s, dtype=float) for s in segments]
         mu, sd = _standardiser(np.concatenate(segs))
         z = [(s - mu) / sd for s in segs]  # NaN rows left to _fit_gaussian_lr
         sp, tm, means, var, _ = _fit_gaussian_lr(z, n_states, min_covar, seed, tied_variance)
         rest_kw = {}
         if rest is not None:
-            r_mean, r_var, _ = fit_rest_model((np.asarray(rest, dtype=float) - mu) / sd, None,
-                                              var[0, 0] if tied_variance else None, min_covar)
-            rest_kw = {"rest_mean": r_mean, "rest_variance": r_var}
+            fitted = fit_rest_model((np.asarray(rest, dtype=float) - mu) / sd, None,
+                                    var[0, 0] if tied_variance else None, min_covar,
+                                    observe_none=observe_none, groups=rest_groups)
+            rest_kw = {"rest_mean": fitted[0], "rest_variance": fitted[1]}
+            if rest_groups is not None:
+                rest_kw["rest_weights"] = fitted[3]
         return cls(names, sp, tm, means, var, mu, sd, cooperative, window=window, label=label,
                    object_input=object_input, observe_none=observe_none, **rest_kw)
 
@@ -1556,7 +1617,7 @@ class SingleLayerHMM(_HMMBank):
                "cooperative")
     _SETTINGS = ("window", "label", "min_observed", "none_threshold", "anchored",
                  "object_input", "observe_none", "use_rest")
-    _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance")
+    _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance", "rest_weights")
 
 
 #: What a :class:`SingleLayerHMM` appends to the joint features.
