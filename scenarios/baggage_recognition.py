@@ -312,9 +312,8 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
             pahmm.names, segs, pahmm.cooperative, config.n_states, config.min_covar,
             config.window, seed=seed, label=key, object_input=inp,
             observe_none=pahmm.observe_none, rest=rest,
-            rest_groups=details["rest_object_states"] if config.rest_model else None
-        ).with_settings(
-                none_threshold=config.none_threshold)
+            rest_groups=details["rest_object_states"] if config.rest_model else None,
+        ).with_settings(none_threshold=config.none_threshold)
     hrihmm = SingleLayerHMM.from_pahmm(pahmm)
     bar.update()
     bar.close()
@@ -746,6 +745,10 @@ def evaluate(config: Config, models, ctx):
     metrics["window_sweep"] = {w: {m: _accuracy(np.sum([np.asarray(r["window_sweep"][w][m])
                                                         for r in ok], axis=0))
                                    for m in MODELS} for w in wkeys}
+    metrics["window_sweep_per_behaviour"] = {
+        w: {m: dict(zip(COOPERATIVE, _diagonal_or_none(np.sum(
+            [np.asarray(r["window_sweep"][w][m]) for r in ok], axis=0)), strict=True))
+            for m in MODELS} for w in wkeys}
     nkeys = list(ok[0]["noise_sweep"])
     metrics["noise_sweep"] = {k: {m: _accuracy(np.sum([np.asarray(r["noise_sweep"][k][m])
                                                        for r in ok], axis=0))

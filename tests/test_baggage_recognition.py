@@ -381,6 +381,9 @@ def test_quick_evaluation_one_participant(models, tmp_path):
             np.testing.assert_allclose(ck.sum(axis=0), 1.0)
             assert m[f"accuracy_{k}"][key] == pytest.approx(np.mean(np.diag(ck[:3])))
     # The split by object-window content partitions the main counts.
+    for w, per in m["window_sweep_per_behaviour"].items():
+        assert np.mean(list(per["pahmm"].values())) == pytest.approx(
+            m["window_sweep"][w]["pahmm"])
     share = m["shared_window_share"]
     assert set(share) == {"take", "give", "wave"}
     assert 0.0 < share["take"] < 1.0 and share["wave"] == 0.0
