@@ -498,6 +498,27 @@ def _score_clips(models, clips, feats, obj, dist, gammas, window, moving=None,
     return out
 
 
+def online_scores(online, clips, moving, names, skip_s: float = 1.0):
+    """What the recogniser running in the diagram did (``PaHMMRecognizer``'s ``behaviour``
+    output, anchored by its own motion-onset restarts rather than at the scripted clip
+    starts of :func:`_score_clips`).
+
+    Returns ``(confusion counts (4, 3) over the scored ticks of the cooperative clips,
+    n_rest, n_named_at_rest)``: rest ticks are those where the user's true pose is at rest
+    (``~moving``) outside every cooperative clip -- waiting between behaviours, during the
+    partner's scan -- after the first ``skip_s``; the right output there is *none*.
+    """
+    online = np.asarray(online, dtype=int)
+    counts = np.zeros((4, 3))
+    inside = np.zeros(len(online), dtype=bool)
+    for name, a, b in clips:
+        _count(online[a:b], name, names, counts, 0, moving[a:b])
+        inside[a:b] = True
+    rest = ~np.asarray(moving, dtype=bool) & ~inside
+    rest[:int(round(skip_s * 30.0))] = False
+    return counts, int(rest.sum()), int(np.count_nonzero(online[rest] >= 0))
+
+
 def _at_gamma(counts: dict, gamma: float) -> dict:
     """The per-model counts of :func:`_score_clips` with the PaHMM at ``gamma``."""
     return {m: counts[m][gamma] if m == "pahmm" else counts[m] for m in MODELS}
@@ -576,6 +597,7 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         pa.step(feats[t], int(obj[t]))
     step_us = (time.perf_counter() - t0) / max(n, 1) * 1e6
     online = logs["behaviour"][:, 0].astype(int)
+    on_counts, n_rest, n_named = online_scores(online, clips, moving, pa.names)
     return {
         **info,
         "confusion": _at_gamma(main, config.gamma),
@@ -586,6 +608,8 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         "noise_sweep": {str(k): v for k, v in noise.items()},
         "recognizer_step_us": step_us,
         "online_recognised": sorted({pa.names[b] for b in online if b >= 0}),
+        "online_confusion": on_counts, "online_rest_ticks": n_rest,
+        "online_named_at_rest": n_named,
         "sim_wall_s": logs["wall_s"],
         "n_ticks": len(feats),
     }
@@ -722,6 +746,13 @@ def evaluate(config: Config, models, ctx):
     metrics["shared_window_share"] = dict(zip(
         COOPERATIVE, (n_shared / np.maximum(conf["pahmm"].sum(axis=0), 1.0)).tolist(),
         strict=True))
+    oc = np.sum([np.asarray(r["online_confusion"]) for r in ok], axis=0)
+    n_rest = sum(r["online_rest_ticks"] for r in ok)
+    metrics["online"] = {
+        "confusion": (_percent(oc) / 100.0).tolist(), "accuracy": _accuracy(oc),
+        "per_behaviour_accuracy": dict(zip(COOPERATIVE, _diagonal_or_none(oc), strict=True)),
+        "named_at_rest": sum(r["online_named_at_rest"] for r in ok) / max(n_rest, 1),
+        "n_rest_ticks": n_rest}
     metrics["confusion_counts"] = {m: c.astype(int).tolist() for m, c in conf.items()}
     metrics["accuracy"] = {m: _accuracy(c) for m, c in conf.items()}
     metrics["per_behaviour_accuracy"] = {
@@ -837,6 +868,13 @@ def _markdown(config: Config, metrics: dict) -> str:
                           else f"{100 * v:.1f}" for b in COOPERATIVE)
                  for k in WINDOW_SCORINGS]
         lines.append(f"| {LABELS[m]} | " + " | ".join(cells) + " |")
+    on = metrics["online"]
+    lines += ["", "The PaHMM as it ran in the diagram (`PaHMMRecognizer`, scorers restarted at "
+              "its own motion onsets instead of the scripted clip starts), same scored ticks: "
+              + "/".join(f"{100 * on['per_behaviour_accuracy'][b]:.1f}" for b in COOPERATIVE)
+              + f" – {100 * on['accuracy']:.1f}%; it named a behaviour on "
+              f"{100 * on['named_at_rest']:.1f}% of the {on['n_rest_ticks']} ticks where the "
+              "user stood at rest outside the cooperative behaviours (right answer: none)."]
     lines += ["", f"Recogniser cost: {metrics['recognizer_step_us']:.0f} µs per tick "
               f"(M = 4, N = {config.n_states}, F = {config.window}).", "",
               "Sweeps (mean accuracy): gamma " + ", ".join(

@@ -384,6 +384,9 @@ def test_quick_evaluation_one_participant(models, tmp_path):
     for w, per in m["window_sweep_per_behaviour"].items():
         assert np.mean(list(per["pahmm"].values())) == pytest.approx(
             m["window_sweep"][w]["pahmm"])
+    on = m["online"]
+    np.testing.assert_allclose(np.asarray(on["confusion"]).sum(axis=0), 1.0)
+    assert 0.0 <= on["named_at_rest"] <= 1.0 and on["n_rest_ticks"] > 0
     share = m["shared_window_share"]
     assert set(share) == {"take", "give", "wave"}
     assert 0.0 < share["take"] < 1.0 and share["wave"] == 0.0
@@ -523,6 +526,18 @@ def test_shared_object_window_known_sequence():
     np.testing.assert_array_equal(sc.shared_object_window(o, 1), (o == 3) | (o == 0))
     assert not sc.shared_object_window(o, 100).any()
     assert sc.shared_object_window(np.array([0, 0, 3]), 100).all()
+
+
+def test_online_scores_known_sequence():
+    names = ("take", "scan", "give", "wave")
+    online = np.array([0, 0, 0, -1, 0, 0, 2, 2, -1, -1, 3, -1])
+    moving = np.array([0, 0, 0, 0, 1, 1, 1, 1, 0, 0, 0, 0], dtype=bool)
+    counts, n_rest, n_named = sc.online_scores(online, [("take", 4, 8)], moving, names,
+                                               skip_s=1 / 30)
+    # Scored take ticks 4..7: take, take, give, give.
+    np.testing.assert_array_equal(counts[:, 0], [2, 2, 0, 0])
+    # Rest ticks: 1, 2, 3 (tick 0 skipped) and 8..11; named at 1, 2 and 10.
+    assert (n_rest, n_named) == (7, 3)
 
 
 def test_instance_vote_ignores_none_ticks():
