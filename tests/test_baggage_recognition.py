@@ -728,6 +728,49 @@ def test_hohmm_user_at_rest_is_none_wherever_the_bag_is(models):
         assert rec.behaviour == -1 and rec.rest > rec.confidence.max(), (where, rec)
 
 
+def test_rest_return_fires_once_per_return():
+    from lfd_drake.learning.pahmm import RestReturn
+
+    rest = np.zeros(8)
+    det = RestReturn(rest, rest_tol=0.25, min_rest=15, smooth_frames=7)
+    fired = []
+    pose = np.zeros((120, 8))
+    pose[30:70, 0] = 1.0  # away from rest (flexion, a motion angle) for 40 frames
+    pose[50:52] = np.nan  # a dropout repeats the last good angles
+    for t in range(120):
+        if det.step(pose[t]):
+            fired.append(t)
+    # First return: 7 frames to fill the average, 15 at rest -> frame 20. Back from the
+    # excursion at 70: the average is within 0.25 once <= 1 of its 7 frames is away
+    # (1/7 = 0.14 rad), from frame 75, and 15 frames later -> frame 89. Once per return.
+    assert fired == [20, 89], fired
+    with pytest.raises(ValueError):
+        RestReturn(np.zeros(3))
+
+
+def test_behaviour_is_not_carried_into_the_rest_after_it(models):
+    """A participant stands at rest after each behaviour: with the return-to-rest restart
+    the recogniser says none there far more often; the behaviours themselves are still
+    recognised."""
+    cfg = sc.Config()
+    with threadpool_limits(1):
+        script, logs, _ = sc._episode(cfg, models, 0, 11)
+    feats = logs["user_features"]
+    obj = np.round(logs["object_state"][:, 0]).astype(int)
+    clips = sc._clips(script, len(feats))
+    moving = sc.user_moving(logs["user_true"], cfg.rest_tol)
+    res = {}
+    for reset in (True, False):
+        m = models["pahmm"].with_settings(reset_at_rest=reset)
+        st = m.new_state()
+        assert (st.settle is not None) == reset
+        out = np.array([m.step(feats[t], int(obj[t]), st).behaviour for t in range(len(feats))])
+        res[reset] = sc.online_scores(out, clips, moving, m.names)
+    (c_on, n_rest, named_on), (_, _, named_off) = res[True], res[False]
+    assert named_on < 0.5 * named_off, (named_on, named_off, n_rest)
+    assert np.all(np.diag(c_on[:3]) > 0.5 * c_on[:, :3].sum(axis=0)), c_on
+
+
 def test_user_at_rest_is_none_online(models):
     pa = models["pahmm"]
     x_rest = pa.rest_mean * pa.feature_std + pa.feature_mean

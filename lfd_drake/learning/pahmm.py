@@ -47,6 +47,7 @@ __all__ = [
     "Demonstration",
     "MotionOnset",
     "OnlineState",
+    "RestReturn",
     "RestScorer",
     "PaHMM",
     "Recognition",
@@ -639,6 +640,60 @@ class MotionOnset:
         return bool(onset)
 
 
+class RestReturn:
+    """End of a user behaviour, frame by frame: the arm pose back at rest and held there.
+
+    The same test as the segmentation (:func:`away_from_rest`: Euclidean norm of the
+    :data:`MOTION_ANGLES` minus the rest pose within ``rest_tol``, on angles smoothed over
+    ``smooth_frames`` frames -- here a causal moving average), held for ``min_rest`` frames;
+    fires once per return (re-armed when the pose leaves rest). The rest pose is the
+    learned one (the rest hypothesis' mean). NaN frames repeat the last good angles.
+
+    Args:
+        rest_angles: ``(8,)`` rest pose (:func:`arm_angles` order).
+        rest_tol: Rest tolerance (rad).
+        min_rest: Frames at rest before the behaviour counts as over.
+        smooth_frames: Moving-average length.
+    """
+
+    def __init__(self, rest_angles, rest_tol: float = 0.25, min_rest: int = 15,
+                 smooth_frames: int = 7):
+        r = np.asarray(rest_angles, dtype=float)
+        if r.shape != (N_ANGLES,) or not np.all(np.isfinite(r)):
+            raise ValueError(f"rest_angles must be {N_ANGLES} finite angles, got {r!r}")
+        self.rest = r[list(MOTION_ANGLES)]
+        self.rest_tol, self.min_rest = float(rest_tol), int(min_rest)
+        self.smooth_frames = max(1, int(smooth_frames))
+        self.reset()
+
+    def reset(self) -> None:
+        self._buf = np.full((self.smooth_frames, len(MOTION_ANGLES)), np.nan)
+        self._n = 0
+        self._at_rest = 0
+        self._fired = False
+        self._last = None
+
+    def step(self, angles) -> bool:
+        a = np.asarray(angles, dtype=float)[list(MOTION_ANGLES)]
+        if not np.all(np.isfinite(a)):
+            if self._last is None:
+                return False
+            a = np.where(np.isfinite(a), a, self._last)
+        self._last = a
+        self._buf[self._n % self.smooth_frames] = a
+        self._n += 1
+        if self._n < self.smooth_frames:
+            return False
+        if np.linalg.norm(self._buf.mean(axis=0) - self.rest) <= self.rest_tol:
+            self._at_rest += 1
+        else:
+            self._at_rest, self._fired = 0, False
+        if self._at_rest >= self.min_rest and not self._fired:
+            self._fired = True
+            return True
+        return False
+
+
 @dataclass
 class OnlineState:
     """What a running :class:`PaHMM` remembers (kept in a Drake system's abstract state).
@@ -651,6 +706,9 @@ class OnlineState:
             detector fires ``lag`` frames after the motion began).
         rest_hri, rest_obj: Window scorers of the rest model's two layers (``None``: no
             rest model).
+        settle: Detector of the user's return to rest, which restarts every scorer so
+            that a finished behaviour is not carried into the rest that follows
+            (``None``: never).
     """
 
     hri: WindowScorer
@@ -659,6 +717,7 @@ class OnlineState:
     recent: list = field(default_factory=list)
     rest_hri: RestScorer | None = None
     rest_obj: RestScorer | None = None
+    settle: RestReturn | None = None
 
 
 # ============================================================ decision layer
@@ -1034,9 +1093,9 @@ class _HMMBank:
         """A copy with some of the keyword settings (``_SETTINGS``) replaced.
 
         PaHMM: ``gamma``, ``window``, ``min_observed``, ``none_threshold``, ``anchored``,
-        ``observe_none``;
+        ``observe_none``, ``use_rest``, ``reset_at_rest``, ``rest_tol``;
         SingleLayerHMM: ``window``, ``label``, ``min_observed``, ``none_threshold``,
-        ``anchored``, ``object_input``, ``observe_none``.
+        ``anchored``, ``object_input``, ``observe_none``, ``use_rest``.
         """
         args = {s: getattr(self, s) for s in self._SETTINGS}
         args.update({a: getattr(self, a) for a in self._OPTIONAL_ARRAYS})
@@ -1210,8 +1269,11 @@ class PaHMM(_HMMBank):
                  cooperative, *, gamma: float = 0.4, window: int = 30, min_observed: int = 5,
                  none_threshold: float = 0.5, anchored: bool = True,
                  observe_none: bool = False, use_rest: bool = True, rest_mean=None,
-                 rest_variance=None, rest_obj_emission=None):
+                 rest_variance=None, rest_obj_emission=None, reset_at_rest: bool = True,
+                 rest_tol: float = 0.25):
         self.names = tuple(names)
+        self.reset_at_rest = bool(reset_at_rest)
+        self.rest_tol = float(rest_tol)
         self.anchored = bool(anchored)
         self.observe_none = bool(observe_none)
         self._init_gaussian(startprobs, transmats, means, variances, feature_mean,
@@ -1342,7 +1404,7 @@ class PaHMM(_HMMBank):
         model = cls(demo.labels, sp, tm, means, var, mu, sd, np.stack(osp), np.stack(otm),
                     np.stack(oem), np.stack(theta), np.stack(kk), np.stack(cc),
                     np.array(coop), gamma=gamma, window=window, observe_none=observe_none,
-                    **rest_kw)
+                    rest_tol=rest_tol, **rest_kw)
         if return_details:
             details = {"segments": segs, "rest_frames": rest,
                        "rest_features": feats[rest], "rest_object_states": obj[rest],
@@ -1364,7 +1426,9 @@ class PaHMM(_HMMBank):
         Args:
             restart_on_onset: Restart both scorers whenever a new user motion begins after
                 a rest (:class:`MotionOnset`), as the robot "begins observing when the user
-                makes a movement". Only meaningful with ``anchored`` scoring.
+                makes a movement", and (with a rest model and ``reset_at_rest``) when the
+                user is back at the learned rest pose (:class:`RestReturn`). Only
+                meaningful with ``anchored`` scoring.
         """
         if self.anchored:
             sc = (WindowScorer(self.startprobs, self.transmats, self.window, viterbi=True),
@@ -1376,9 +1440,18 @@ class PaHMM(_HMMBank):
                                anchored=False))
         onset = MotionOnset() if (restart_on_onset and self.anchored) else None
         if self.has_rest:
+            settle = RestReturn(self.rest_angles, self.rest_tol) if (
+                onset is not None and self.reset_at_rest) else None
             return OnlineState(sc[0], sc[1], onset, rest_hri=self._rest_scorer(),
-                               rest_obj=self._rest_scorer())
+                               rest_obj=self._rest_scorer(), settle=settle)
         return OnlineState(sc[0], sc[1], onset)
+
+    @property
+    def rest_angles(self) -> np.ndarray:
+        """``(8,)`` the learned rest pose (arm angles of the rest hypothesis' mean)."""
+        if self.rest_mean is None:
+            raise ValueError("this model has no rest hypothesis")
+        return (self.rest_mean * self.feature_std + self.feature_mean)[:N_ANGLES]
 
     def reset(self) -> None:
         """Forget all observations (both windows restart; no onset restarts afterwards)."""
@@ -1420,6 +1493,10 @@ class PaHMM(_HMMBank):
                         sc.reset()
                 for xr, sr in st.recent[:-1]:
                     self._absorb(st, xr, sr)
+        if st.settle is not None and st.settle.step(x[:N_ANGLES]):
+            for sc in (st.hri, st.obj, st.rest_hri, st.rest_obj):
+                if sc is not None:
+                    sc.reset()
         ll_h, n_h, states, ll_o, n_o, r_h, r_o = self._absorb(st, x, object_symbol)
         self.last_ll = (ll_h, n_h, ll_o, n_o)
         kw = {"candidates": self.cooperative, "min_observed": self.min_observed,
@@ -1471,7 +1548,7 @@ class PaHMM(_HMMBank):
                "obj_startprobs", "obj_transmats", "obj_emissions", "theta", "k", "c",
                "cooperative")
     _SETTINGS = ("gamma", "window", "min_observed", "none_threshold", "anchored",
-                 "observe_none", "use_rest")
+                 "observe_none", "use_rest", "reset_at_rest", "rest_tol")
     _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance", "rest_obj_emission")
 
 
