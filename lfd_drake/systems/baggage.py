@@ -705,8 +705,9 @@ class PaHMMRecognizer(LeafSystem):
     """The PaHMM recogniser as a periodic system (one :meth:`PaHMM.step` per tick).
 
     The abstract state holds the :class:`~lfd_drake.learning.pahmm.OnlineState` of
-    :meth:`PaHMM.new_state` (window scorers restarted at every onset of user motion) and the
-    last :class:`~lfd_drake.learning.pahmm.Recognition`; the fitted model is a constant of
+    :meth:`PaHMM.new_state` (window scorers restarted at every onset of user motion and,
+    with the model's ``reset_at_rest``, when the user is back at the learned rest pose) and
+    the last :class:`~lfd_drake.learning.pahmm.Recognition`; the fitted model is a constant of
     the system. Per tick the work is one emission evaluation and one batched forward/Viterbi step
     per model bank (no re-scoring of the window). NaN features (occlusion, dropout) are
     marginalised or skipped by the scorers; with the HRI window empty the decision uses the
