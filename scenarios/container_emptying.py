@@ -354,13 +354,21 @@ def simulate(config: Config, *, driver: str, start_xy, seed: int, models=None,
         h["controller"].GetMyContextFromRoot(ctx)) if driver != "teacher" else 0
     success = t_exit is not None and not spilled
     wrench = logs["wrench"].data().T
+    # A logger samples its port at tick k before the discrete updates of tick k, so the
+    # command (and the teacher's phase, the policy's alpha) decided at tick k from the
+    # wrench logged at k appears one row later: pair row k's wrench with row k + 1's
+    # decision (the last row has none and is dropped). Unshifted, a demonstration taught
+    # T_k -> omega_{k-1}, which the policy then executed one tick late, and its first row
+    # paired the first reading with the teacher's "no reading yet" stand-still.
+    omega = logs["omega"].data().T
+    omega = np.vstack([omega[1:], np.full((1, omega.shape[1]), np.nan)])
+    aux = np.vstack([aux[1:], np.full((1, aux.shape[1]), np.nan)])
     # Rows from the task start on; a demonstration also drops rows without a reading (no
     # sample yet, i.e. the first tick of the stream).
-    keep = tt > -1e-9
+    keep = (tt > -1e-9) & np.isfinite(omega).all(axis=1)
     if driver == "teacher":
         keep &= ~np.isnan(wrench).any(axis=1)
-    tt, wrench, aux = tt[keep], wrench[keep], aux[keep]
-    omega = logs["omega"].data().T[keep]
+    tt, wrench, aux, omega = tt[keep], wrench[keep], aux[keep], omega[keep]
     q_arm = logs["arm"].data()[:6].T[keep]
     return Demo(
         position_id=-1, t=tt, wrench=wrench, omega=omega, q=q_arm,
@@ -494,21 +502,25 @@ def random_position(config: Config, index: int) -> np.ndarray:
             return xy
 
 
+def _paired(config: Config, models, xy, seed: int, **tags) -> dict:
+    """Both policies from the same start with the same seed (common random numbers: the
+    same sensor noise, vibration and dropouts), so a paired difference is the policies'
+    and not the noise draws'. ``{"runs": [GMRa row, GMR row]}``, each row tagged."""
+    return {"runs": [{**_closed_loop(config, models, d, xy, seed), **tags}
+                     for d in ("gmra", "gmr")]}
+
+
 def trained_trial(config: Config, models, trial_id: int, seed: int) -> dict:
-    """Closed loop from a trained position; ids alternate GMRa, GMR per position."""
-    pos = config.trained_closed_loop[trial_id // 2]
-    driver = ("gmra", "gmr")[trial_id % 2]
-    out = _closed_loop(config, models, driver, INITIAL_POSITIONS[pos - 1], seed)
-    out["position_id"] = pos
-    return out
+    """Closed loop from trained position ``config.trained_closed_loop[trial_id]``, both
+    policies (:func:`_paired`)."""
+    pos = config.trained_closed_loop[trial_id]
+    return _paired(config, models, INITIAL_POSITIONS[pos - 1], seed, position_id=pos)
 
 
 def random_trial(config: Config, models, trial_id: int, seed: int) -> dict:
-    """Closed loop from random position ``trial_id // 2``; ids alternate GMRa, GMR."""
-    driver = ("gmra", "gmr")[trial_id % 2]
-    out = _closed_loop(config, models, driver, random_position(config, trial_id // 2), seed)
-    out["random_index"] = trial_id // 2
-    return out
+    """Closed loop from random position ``trial_id``, both policies (:func:`_paired`)."""
+    return _paired(config, models, random_position(config, trial_id), seed,
+                   random_index=trial_id)
 
 
 def centre_radius(config: Config) -> float:
@@ -543,11 +555,9 @@ def centre_position(config: Config, index: int) -> np.ndarray:
 
 
 def centre_trial(config: Config, models, trial_id: int, seed: int) -> dict:
-    """Closed loop from centre start ``trial_id // 2``; ids alternate GMRa, GMR."""
-    driver = ("gmra", "gmr")[trial_id % 2]
-    out = _closed_loop(config, models, driver, centre_position(config, trial_id // 2), seed)
-    out["centre_index"] = trial_id // 2
-    return out
+    """Closed loop from centre start ``trial_id``, both policies (:func:`_paired`)."""
+    return _paired(config, models, centre_position(config, trial_id), seed,
+                   centre_index=trial_id)
 
 
 def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
@@ -911,15 +921,15 @@ def evaluate(config: Config, models: ContainerModels, ctx):
     out = Path(ctx.out_dir)
     loo = leave_one_out(config, models)
     n_random = int(ctx.n_trials or DEFAULT_TRIALS)
-    trained = ctx.run(trained_trial, config, 2 * len(config.trained_closed_loop),
+    trained = ctx.run(trained_trial, config, len(config.trained_closed_loop),
                       models=models, desc="closed loop (trained)", seed_offset=1)
-    rand = ctx.run(random_trial, config, 2 * n_random, models=models,
+    rand = ctx.run(random_trial, config, n_random, models=models,
                    desc="closed loop (random)", seed_offset=2)
-    centre = ctx.run(centre_trial, config, 2 * config.n_centre, models=models,
+    centre = ctx.run(centre_trial, config, config.n_centre, models=models,
                      desc="closed loop (centre)", seed_offset=3) if config.n_centre else []
-    tr = [o.metrics for o in trained if o.ok]
-    rr = [o.metrics for o in rand if o.ok]
-    cr = [o.metrics for o in centre if o.ok]
+    tr = [r for o in trained if o.ok for r in o.metrics["runs"]]
+    rr = [r for o in rand if o.ok for r in o.metrics["runs"]]
+    cr = [r for o in centre if o.ok for r in o.metrics["runs"]]
     conds = {"trained": (tr, "position_id"), "random": (rr, "random_index"),
              "centre": (cr, "centre_index")}
     lim = config.time_limit_s
