@@ -523,6 +523,15 @@ def test_quick_closed_loop_from_a_trained_position_empties_the_box(small_config,
     assert run.success and not run.extra["spilled"]
     assert run.time_to_empty_s < 8.0
     assert np.allclose(run.extra["alpha"].sum(axis=1), 1.0)
+    # Row k pairs the wrench logged at tick k with the command decided from it: the logged
+    # commands are exactly the offline GMRa of the logged wrench sequence.
+    ok = ~np.isnan(run.wrench).any(axis=1)
+    x = run.wrench[ok][:, small_models.selected]
+    omega, alpha = small_models.gmra.predict_sequence(x, return_alpha=True)
+    np.testing.assert_allclose(run.omega[ok], omega, atol=1e-12)
+    np.testing.assert_allclose(run.extra["alpha"][ok], alpha, atol=1e-12)
+    # A demonstration's first row already carries the teacher's first decision.
+    assert all(np.abs(d.omega[0]).max() > 0.05 for d in small_models.demos)
 
 
 def test_closed_loop_survives_sensor_dropouts(small_config, small_models):
