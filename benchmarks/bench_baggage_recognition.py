@@ -68,6 +68,16 @@ def main(argv=None) -> int:
             for t in range(T):
                 model.step(X[t], int(O[t]))
             rows.append((label, (time.perf_counter() - start) / T * 1e6))
+        # As the diagram runs it: the online state with its onset and return-to-rest
+        # restarts (MotionOnset + RestReturn).
+        st = pa.new_state()
+        for t in range(min(F, T)):
+            pa.step(X[t], int(O[t]), st)
+        start = time.perf_counter()
+        for t in range(T):
+            pa.step(X[t], int(O[t]), st)
+        rows.append(("PaHMM.step, online restarts (system)",
+                     (time.perf_counter() - start) / T * 1e6))
         gs, cs = _hmmlearn_models(pa)
         zs = (X - pa.feature_mean) / pa.feature_std
         start = time.perf_counter()
