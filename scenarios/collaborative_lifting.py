@@ -315,7 +315,11 @@ def _smooth(v: np.ndarray, n: int) -> np.ndarray:
 
 
 def jerk_of(xd: np.ndarray, dt: float) -> np.ndarray:
-    """Jerk from a sampled velocity: 25 ms moving average, then two central differences."""
+    """Jerk from a sampled velocity: a 25 ms centred moving average of the velocity, a
+    central difference, the same moving average of that acceleration, and a second central
+    difference. On a measured velocity the result is dominated by the sensor noise (white
+    2e-3 m/s at 200 Hz alone peaks at ~16 m/s^3 over 4 s), so the metrics apply it to the
+    rig's true velocity."""
     v = _smooth(np.asarray(xd, dtype=float), max(1, int(round(0.025 / dt))))
     a = _smooth(np.gradient(v, dt), max(1, int(round(0.025 / dt))))
     return np.gradient(a, dt)
@@ -337,9 +341,9 @@ def simulate(config: Config, *, partner: PartnerParams, seed: int, controller=No
         recording: Optional :class:`lfd_drake.systems.recording.Recording`.
 
     Returns:
-        dict of 200 Hz arrays: ``t``, ``x``, ``xd``, ``F`` (measured), ``F_partner``
-        (interaction force), ``xd_star``, ``p_leader``, ``loglik``, ``fault``, ``alpha``,
-        plus ``real_time_factor``.
+        dict of 200 Hz arrays: ``t``, ``x``, ``xd``, ``F`` (measured), ``x_true``,
+        ``xd_true`` (the rig's true state), ``F_partner`` (interaction force), ``xd_star``,
+        ``p_leader``, ``loglik``, ``fault``, ``alpha``, plus ``real_time_factor``.
     """
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
@@ -378,7 +382,9 @@ def simulate(config: Config, *, partner: PartnerParams, seed: int, controller=No
     builder.Connect(person.GetOutputPort("spatial_forces"),
                     plant.get_applied_spatial_force_input_port())
     logs = {"meas": LogVectorOutput(sensor.GetOutputPort("measurement"), builder, dt),
-            "partner": LogVectorOutput(person.GetOutputPort("interaction_force"), builder, dt)}
+            "partner": LogVectorOutput(person.GetOutputPort("interaction_force"), builder, dt),
+            # The rig's true lift_z state: the experimenter's view, for motion metrics.
+            "true": LogVectorOutput(rig_state, builder, dt)}
     ctrl = None
     if controller is not None:
         params = controller["params"]
@@ -432,6 +438,8 @@ def simulate(config: Config, *, partner: PartnerParams, seed: int, controller=No
     out["t"] = logs["meas"].FindLog(context).sample_times()
     out["x"], out["xd"], out["F"] = meas[0], meas[1], meas[2]
     out["F_partner"] = logs["partner"].FindLog(context).data()[0]
+    true = logs["true"].FindLog(context).data()
+    out["x_true"], out["xd_true"] = true[0], true[1]
     n = len(out["t"])
     if ctrl is not None:
         law = logs["law"].FindLog(context).data()
@@ -453,8 +461,10 @@ TEACHER = {"stiffness": 60.0, "damping": 12.0, "follower_damping": 9.0, "duratio
            "lift": 0.3, "delay": 0.3, "tremor": 0.05}
 
 
-def _trim(tr: dict, threshold: float = 0.01, pad_s: float = 0.25) -> np.ndarray:
-    """``(x, xd, F)`` from shortly before motion onset to shortly after it settles."""
+def _trim(tr: dict, threshold: float = 0.01, pad_s: float = 0.25,
+          key: str | None = None) -> np.ndarray:
+    """``(x, xd, F)`` from shortly before motion onset to shortly after it settles (or the
+    same rows of ``tr[key]``)."""
     moving = np.flatnonzero(np.abs(tr["xd"]) > threshold)
     dt = tr["t"][1] - tr["t"][0]
     if moving.size == 0:
@@ -462,6 +472,8 @@ def _trim(tr: dict, threshold: float = 0.01, pad_s: float = 0.25) -> np.ndarray:
     else:
         pad = int(round(pad_s / dt))
         lo, hi = max(0, moving[0] - pad), min(len(tr["t"]), moving[-1] + pad)
+    if key is not None:
+        return np.asarray(tr[key][lo:hi])
     return np.column_stack([tr["x"][lo:hi], tr["xd"][lo:hi], tr["F"][lo:hi]])
 
 
@@ -474,15 +486,17 @@ def demonstrate(config: Config, seed: int, progress: bool = True) -> dict:
 
     Returns:
         ``{"leader": [(T,3)...], "follower": [...], "partners": [PartnerParams, ...],
-        "groups": {"leader": [j...], "follower": [j...]}}`` (``j``: teaching partner of
-        each lift).
+        "groups": {"leader": [j...], "follower": [j...]}, "true_xd": {"leader": [(T,)...],
+        "follower": [...]}}`` (``j``: teaching partner of each lift; ``true_xd``: the rig's
+        true velocity on the same rows, for the demonstrated jerk).
     """
     from tqdm import tqdm
 
     rng = make_rng(seed, 1)
     partners = [sample_partner(make_rng(seed, 2, i)) for i in range(2)]
     demos = {"leader": [], "follower": [], "partners": partners,
-             "groups": {"leader": [], "follower": []}}
+             "groups": {"leader": [], "follower": []},
+             "true_xd": {"leader": [], "follower": []}}
     jobs = [(role, j, k) for role in ("follower", "leader") for j in range(2)
             for k in range(config.demo_lifts)]
     for role, j, _ in tqdm(jobs, desc="teleoperated demonstrations", disable=not progress):
@@ -498,6 +512,7 @@ def demonstrate(config: Config, seed: int, progress: bool = True) -> dict:
         tr = simulate(config, partner=person, seed=int(rng.integers(2**31)),
                       teacher_lead=(role == "leader"), teacher_params=teacher)
         demos[role].append(_trim(tr))
+        demos["true_xd"][role].append(_trim(tr, key="xd_true"))
     return demos
 
 
@@ -517,9 +532,15 @@ def teach(config: Config, seed: int, progress: bool = True) -> LiftModels:
     engage = cusum_engage_level(held, thr) if config.guard_cusum else 0.0
     hmm = fit_role_hmm(gmr, every, random_state=make_rng(seed, 4))
     dt = config.control_dt_s
+    true_xd = demos["true_xd"]["leader"] + demos["true_xd"]["follower"]
     stats = {
         "peak_speed": float(np.mean([d[:, 1].max() for d in every])),
-        "max_jerk": float(np.max([np.abs(jerk_of(d[:, 1], dt)).max() for d in every])),
+        # Jerk of the demonstrated motion (the rig's true velocity), like the trials' jerk:
+        # from the measured velocity it is mostly the sensor noise differentiated twice
+        # (2e-3 m/s noise alone gives ~16 m/s^3 peaks, see jerk_of).
+        "max_jerk": float(np.max([np.abs(jerk_of(v, dt)).max() for v in true_xd])),
+        "max_jerk_measured_velocity": float(np.max([np.abs(jerk_of(d[:, 1], dt)).max()
+                                                    for d in every])),
         "lift": float(np.mean([d[-1, 0] - d[0, 0] for d in every])),
         "peak_force": float(np.max([np.abs(d[:, 2]).max() for d in every])),
         "n_components": {"leader": int(np.sum(gmr.component_source_ == LEADER)),
@@ -626,7 +647,10 @@ def assess(config: Config, models: LiftModels, tr: dict, partner: PartnerParams)
     reached = bool(abs(x[-1] - goal) <= config.goal_band_m
                    and np.mean(np.abs(xd[last])) < config.settle_speed)
     peak_force = float(np.nanmax(np.abs(f)))
-    jerk = float(np.abs(jerk_of(xd, dt)).max())
+    # Jerk of the beam's true motion (the experimenter's view; the measured velocity's noise
+    # differentiated twice would dominate it): the same signal as the demonstrated maximum.
+    jerk_t = np.abs(jerk_of(tr["xd_true"], dt))
+    jerk = float(jerk_t.max())
     peak_speed = float(xd.max())
     ratio = peak_speed / st["peak_speed"]
     dip = float(np.max(np.maximum.accumulate(x) - x))
@@ -650,7 +674,6 @@ def assess(config: Config, models: LiftModels, tr: dict, partner: PartnerParams)
     if partner.behaviour == "abrupt_stop":
         after = t >= partner.switch_times[0] + partner.delay
         out["after_brake_peak_force_N"] = float(np.nanmax(np.abs(f[after])))
-        jerk_t = np.abs(jerk_of(xd, dt))
         out["after_brake_peak_jerk"] = float(jerk_t[after].max())
         # The brake's own impact (the partner stops the beam within ~30 ms) sets a jerk peak
         # no likelihood detector can pre-empt; from 0.15 s after the brake on (a fixed
