@@ -73,6 +73,11 @@ PAPER_CONFUSION = {
     "hrihmm": [[14, 22, 3], [85, 78, 26], [1, 0, 71], [0, 0, 0]],
 }
 CAMERA_P_W = (0.06, 0.0, 1.85)  # Kinect on Baxter's head
+#: Ticks by which the logged features trail the true pose (tracker + feature system); a
+#: logger samples its port before the tick's updates, so the logged true skeleton already
+#: trails it by ``TRUE_LOG_LAG`` and needs only the difference.
+FEATURE_LATENCY = 2
+TRUE_LOG_LAG = 1
 BAXTER_TORSO_P_W = (0.0, 0.0, 1.2)
 
 
@@ -313,6 +318,7 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
             config.window, seed=seed, label=key, object_input=inp,
             observe_none=pahmm.observe_none, rest=rest,
             rest_groups=details["rest_object_states"] if config.rest_model else None,
+            standardiser=(pahmm.feature_mean, pahmm.feature_std),
         ).with_settings(none_threshold=config.none_threshold)
     hrihmm = SingleLayerHMM.from_pahmm(pahmm)
     bar.update()
@@ -343,7 +349,7 @@ def _participant(config: Config, trial_id: int):
     return perf, loc, part, rep
 
 
-def _clips(script, n_ticks: int, latency: int = 2):
+def _clips(script, n_ticks: int, latency: int = FEATURE_LATENCY):
     """Tick ranges of the cooperative behaviours (the user's motion), shifted by latency."""
     out = []
     for name, t0, t1 in script.behaviours:
@@ -354,9 +360,12 @@ def _clips(script, n_ticks: int, latency: int = 2):
     return out
 
 
-def user_moving(true_skeleton, rest_tol: float = 0.25, latency: int = 2) -> np.ndarray:
+def user_moving(true_skeleton, rest_tol: float = 0.25,
+                latency: int = FEATURE_LATENCY - TRUE_LOG_LAG) -> np.ndarray:
     """``(T,)`` bool: the user's true arm pose is away from its rest pose, shifted by the
-    pipeline latency.
+    pipeline latency. The default shift is for the *logged* true skeleton, which already
+    trails the pose by ``TRUE_LOG_LAG`` ticks: ``FEATURE_LATENCY - TRUE_LOG_LAG`` more puts
+    it on the features' ticks.
 
     The same test as the segmentation of the demonstration (:func:`away_from_rest` on the
     arm angles, rest pose from the first 0.5 s, ``rest_tol`` rad), applied to the recorded
@@ -525,7 +534,12 @@ def _at_gamma(counts: dict, gamma: float) -> dict:
 
 
 def _offline_features(true_skel, bag_p, errors_scale, seed):
-    """Re-track recorded true points with another noise level (numpy, same error model)."""
+    """Re-track recorded true points with another noise level (numpy, same error model).
+
+    The recorded points trail the true pose by ``TRUE_LOG_LAG`` ticks, the live features by
+    ``FEATURE_LATENCY``: the re-tracked rows are delayed by the difference (leading rows
+    unobserved), so that row ``k`` lines up with the live features and the clips.
+    """
     from lfd_drake.learning.pahmm import (
         UserFeatureExtractor,
         arm_angles,
@@ -549,7 +563,13 @@ def _offline_features(true_skel, bag_p, errors_scale, seed):
         else:
             obj.append(-1)
             dist.append((np.nan, np.nan))
-    return np.array(feats), np.array(obj, dtype=int), np.array(dist, dtype=float)
+    d = FEATURE_LATENCY - TRUE_LOG_LAG
+    feats, obj, dist = np.array(feats), np.array(obj, dtype=int), np.array(dist, dtype=float)
+    if d > 0:
+        feats = np.concatenate([np.full((d, feats.shape[1]), np.nan), feats[:-d]])
+        obj = np.concatenate([np.full(d, -1, dtype=int), obj[:-d]])
+        dist = np.concatenate([np.full((d, 2), np.nan), dist[:-d]])
+    return feats, obj, dist
 
 
 def _episode(config: Config, models, trial_id: int, seed: int, recording=None):
@@ -574,7 +594,8 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     obj = np.round(logs["object_state"][:, 0]).astype(int)
     dist = logs["object_distances"]
     clips = _clips(script, len(feats))
-    moving = user_moving(logs["user_true"], config.rest_tol)
+    moving = user_moving(logs["user_true"], config.rest_tol,
+                         latency=FEATURE_LATENCY - TRUE_LOG_LAG)
     gammas = sorted(set(config.gamma_sweep) | {config.gamma})
     windows = sorted(set(config.window_sweep) | {config.window})
     by_window = {w: _score_clips(models, clips, feats, obj, dist, gammas, w, moving,

@@ -758,7 +758,7 @@ def test_behaviour_is_not_carried_into_the_rest_after_it(models):
     feats = logs["user_features"]
     obj = np.round(logs["object_state"][:, 0]).astype(int)
     clips = sc._clips(script, len(feats))
-    moving = sc.user_moving(logs["user_true"], cfg.rest_tol)
+    moving = sc.user_moving(logs["user_true"], cfg.rest_tol)  # the logged true skeleton
     res = {}
     for reset in (True, False):
         m = models["pahmm"].with_settings(reset_at_rest=reset)
@@ -769,6 +769,30 @@ def test_behaviour_is_not_carried_into_the_rest_after_it(models):
     (c_on, n_rest, named_on), (_, _, named_off) = res[True], res[False]
     assert named_on < 0.5 * named_off, (named_on, named_off, n_rest)
     assert np.all(np.diag(c_on[:3]) > 0.5 * c_on[:, :3].sum(axis=0)), c_on
+
+
+def test_hohmm_measures_the_joints_in_the_pahmm_units(models):
+    pa, ho = models["pahmm"], models["hohmm"]
+    np.testing.assert_array_equal(ho.feature_mean[:16], pa.feature_mean)
+    np.testing.assert_array_equal(ho.feature_std[:16], pa.feature_std)
+    assert ho.feature_mean.shape == (19,)
+
+
+def test_offline_retracking_lines_up_with_the_live_pipeline(models):
+    """The noise sweep re-tracks the logged true skeleton: its object states agree with the
+    live ones best without a shift (they were one tick early before the alignment)."""
+    cfg = sc.Config()
+    with threadpool_limits(1):
+        _, logs, _ = sc._episode(cfg, models, 1, 12)
+    live = np.round(logs["object_state"][:, 0]).astype(int)
+    _, off, _ = sc._offline_features(logs["user_true"], logs["object_position"], 1.0, 12)
+    ok = (live > 0) & (off > 0)
+
+    def agree(shift):
+        a, b = live[ok.nonzero()[0]], off[np.clip(ok.nonzero()[0] + shift, 0, len(off) - 1)]
+        return np.mean(a == b)
+
+    assert agree(0) > max(agree(-1), agree(1)), (agree(-1), agree(0), agree(1))
 
 
 def test_user_at_rest_is_none_online(models):

@@ -1614,7 +1614,8 @@ class SingleLayerHMM(_HMMBank):
     def fit(cls, names: Sequence[str], segments: Sequence[np.ndarray], cooperative,
             n_states: int = 20, min_covar: float = 0.05, window: int = 30, seed: int = 0,
             label: str = "hohmm", tied_variance: bool = True, object_input: str = "state",
-            observe_none: bool = False, rest=None, rest_groups=None) -> SingleLayerHMM:
+            observe_none: bool = False, rest=None, rest_groups=None,
+            standardiser=None) -> SingleLayerHMM:
         """Fit one left-right diagonal Gaussian HMM per raw observation segment (built with
         :meth:`observations` for the given ``object_input``), standardised with the mean
         and standard deviation of the complete frames; variances tied over all states and
@@ -1623,9 +1624,20 @@ class SingleLayerHMM(_HMMBank):
         observations of the frames where the user is at rest, for the rest hypothesis
         (:func:`fit_rest_model`; ``None``: none); ``rest_groups``: the object state of each
         of those frames, which makes the rest emission a mixture over where the bag was
-        (pass it whenever the vector holds an object input)."""
+        (pass it whenever the vector holds an object input); ``standardiser``: ``(mean,
+        std)`` for the leading columns (the joint features), e.g. the PaHMM's, so that both
+        recognisers measure the joints in the same units (same variance floor); the other
+        columns are standardised on the segments."""
         segs = [np.asarray(s, dtype=float) for s in segments]
         mu, sd = _standardiser(np.concatenate(segs))
+        if standardiser is not None:
+            m0, s0 = (np.asarray(a, dtype=float).reshape(-1) for a in standardiser)
+            k = len(m0)
+            if s0.shape != (k,) or k > len(mu) or not np.all(s0 > 0):
+                raise ValueError(f"standardiser must be (mean, std) of at most {len(mu)} "
+                                 f"columns with std > 0")
+            mu, sd = mu.copy(), sd.copy()
+            mu[:k], sd[:k] = m0, s0
         z = [(s - mu) / sd for s in segs]  # NaN rows left to _fit_gaussian_lr
         sp, tm, means, var, _ = _fit_gaussian_lr(z, n_states, min_covar, seed, tied_variance)
         rest_kw = {}
