@@ -730,6 +730,7 @@ def evaluate(config: Config, models, ctx):
         return Report(metrics=metrics, markdown="All trials failed.", outcomes=outcomes)
     gamma_star = None
     calib_ok = []
+    n_eval = len(outcomes)
     if config.calibration_trials > 0:
         calib = replace(config, participant_seed=config.participant_seed + 101,
                         window_sweep=(config.window,), noise_sweep=())
@@ -805,13 +806,16 @@ def evaluate(config: Config, models, ctx):
     metrics["noise_sweep"] = {k: {m: _accuracy(np.sum([np.asarray(r["noise_sweep"][k][m])
                                                        for r in ok], axis=0))
                                   for m in MODELS} for k in nkeys}
+    # Calibration trials (other participants, for gamma) are listed after the evaluation
+    # trials; their trial ids restart at 0, so each row names its set.
     metrics["per_trial"] = [{"trial_id": o.trial_id, "seed": o.seed, "ok": o.ok,
+                             "set": "evaluation" if i < n_eval else "calibration",
                              **({k: o.metrics[k] for k in ("participant", "location",
                                                            "height_m", "speed", "amplitude")}
                                 if o.ok else {}),
                              "accuracy": {m: _accuracy(o.metrics["confusion"][m])
                                           for m in MODELS} if o.ok else None}
-                            for o in outcomes]
+                            for i, o in enumerate(outcomes)]
     metrics["demo_segments_s"] = models["segments_s"]
     metrics["cooperative"] = dict(zip(models["pahmm"].names,
                                       map(bool, models["pahmm"].cooperative), strict=True))

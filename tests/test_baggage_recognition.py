@@ -384,6 +384,8 @@ def test_quick_evaluation_one_participant(models, tmp_path):
     for w, per in m["window_sweep_per_behaviour"].items():
         assert np.mean(list(per["pahmm"].values())) == pytest.approx(
             m["window_sweep"][w]["pahmm"])
+    sets = [r["set"] for r in m["per_trial"]]
+    assert sets == ["evaluation"] * sc.QUICK_TRIALS + ["calibration"] * cfg.calibration_trials
     on = m["online"]
     np.testing.assert_allclose(np.asarray(on["confusion"]).sum(axis=0), 1.0)
     assert 0.0 <= on["named_at_rest"] <= 1.0 and on["n_rest_ticks"] > 0
