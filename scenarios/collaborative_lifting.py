@@ -461,10 +461,8 @@ TEACHER = {"stiffness": 60.0, "damping": 12.0, "follower_damping": 9.0, "duratio
            "lift": 0.3, "delay": 0.3, "tremor": 0.05}
 
 
-def _trim(tr: dict, threshold: float = 0.01, pad_s: float = 0.25,
-          key: str | None = None) -> np.ndarray:
-    """``(x, xd, F)`` from shortly before motion onset to shortly after it settles (or the
-    same rows of ``tr[key]``)."""
+def _motion_span(tr: dict, threshold: float = 0.01, pad_s: float = 0.25) -> slice:
+    """Rows from shortly before motion onset to shortly after it settles."""
     moving = np.flatnonzero(np.abs(tr["xd"]) > threshold)
     dt = tr["t"][1] - tr["t"][0]
     if moving.size == 0:
@@ -472,9 +470,13 @@ def _trim(tr: dict, threshold: float = 0.01, pad_s: float = 0.25,
     else:
         pad = int(round(pad_s / dt))
         lo, hi = max(0, moving[0] - pad), min(len(tr["t"]), moving[-1] + pad)
-    if key is not None:
-        return np.asarray(tr[key][lo:hi])
-    return np.column_stack([tr["x"][lo:hi], tr["xd"][lo:hi], tr["F"][lo:hi]])
+    return slice(lo, hi)
+
+
+def _trim(tr: dict) -> np.ndarray:
+    """``(x, xd, F)`` over :func:`_motion_span`."""
+    k = _motion_span(tr)
+    return np.column_stack([tr["x"][k], tr["xd"][k], tr["F"][k]])
 
 
 def demonstrate(config: Config, seed: int, progress: bool = True) -> dict:
@@ -512,7 +514,7 @@ def demonstrate(config: Config, seed: int, progress: bool = True) -> dict:
         tr = simulate(config, partner=person, seed=int(rng.integers(2**31)),
                       teacher_lead=(role == "leader"), teacher_params=teacher)
         demos[role].append(_trim(tr))
-        demos["true_xd"][role].append(_trim(tr, key="xd_true"))
+        demos["true_xd"][role].append(tr["xd_true"][_motion_span(tr)])
     return demos
 
 

@@ -360,9 +360,10 @@ def simulate(config: Config, *, driver: str, start_xy, seed: int, models=None,
     # decision (the last row has none and is dropped). Unshifted, a demonstration taught
     # T_k -> omega_{k-1}, which the policy then executed one tick late, and its first row
     # paired the first reading with the teacher's "no reading yet" stand-still.
-    omega = logs["omega"].data().T
-    omega = np.vstack([omega[1:], np.full((1, omega.shape[1]), np.nan)])
-    aux = np.vstack([aux[1:], np.full((1, aux.shape[1]), np.nan)])
+    def decided(rows):  # row k + 1 -> row k, NaN last row
+        return np.vstack([rows[1:], np.full((1, rows.shape[1]), np.nan)])
+
+    omega, aux = decided(logs["omega"].data().T), decided(aux)
     # Rows from the task start on; a demonstration also drops rows without a reading (no
     # sample yet, i.e. the first tick of the stream).
     keep = (tt > -1e-9) & np.isfinite(omega).all(axis=1)

@@ -600,7 +600,27 @@ class RestScorer:
         return float(self._ring.sum()), int(self._obs.sum())
 
 
-class MotionOnset:
+_MOTION_IDX = np.array(MOTION_ANGLES)
+
+
+class _HeldMotionAngles:
+    """The :data:`MOTION_ANGLES` of a frame, NaN entries repeating the last good ones
+    (``None`` until a first good frame) -- the input of the online arm detectors."""
+
+    def _reset_held(self) -> None:
+        self._last = None
+
+    def _held(self, angles) -> np.ndarray | None:
+        a = np.asarray(angles, dtype=float)[_MOTION_IDX]
+        if not np.all(np.isfinite(a)):
+            if self._last is None:
+                return None
+            a = np.where(np.isfinite(a), a, self._last)
+        self._last = a
+        return a
+
+
+class MotionOnset(_HeldMotionAngles):
     """Onset of a user behaviour: eq. (4)'s flag switching on after a rest, frame by frame.
 
     The flag compares the mean of the last ``lag`` frames of the arm angles
@@ -618,15 +638,12 @@ class MotionOnset:
         self._buf = np.full((2 * self.lag, len(MOTION_ANGLES)), np.nan)
         self._n = 0
         self._rest = 0
-        self._last = None
+        self._reset_held()
 
     def step(self, angles) -> bool:
-        a = np.asarray(angles, dtype=float)[list(MOTION_ANGLES)]
-        if not np.all(np.isfinite(a)):
-            if self._last is None:
-                return False
-            a = np.where(np.isfinite(a), a, self._last)
-        self._last = a
+        a = self._held(angles)
+        if a is None:
+            return False
         self._buf = np.roll(self._buf, -1, axis=0)
         self._buf[-1] = a
         self._n += 1
@@ -640,7 +657,7 @@ class MotionOnset:
         return bool(onset)
 
 
-class RestReturn:
+class RestReturn(_HeldMotionAngles):
     """End of a user behaviour, frame by frame: the arm pose back at rest and held there.
 
     The same test as the segmentation (:func:`away_from_rest`: Euclidean norm of the
@@ -661,7 +678,7 @@ class RestReturn:
         r = np.asarray(rest_angles, dtype=float)
         if r.shape != (N_ANGLES,) or not np.all(np.isfinite(r)):
             raise ValueError(f"rest_angles must be {N_ANGLES} finite angles, got {r!r}")
-        self.rest = r[list(MOTION_ANGLES)]
+        self.rest = r[_MOTION_IDX]
         self.rest_tol, self.min_rest = float(rest_tol), int(min_rest)
         self.smooth_frames = max(1, int(smooth_frames))
         self.reset()
@@ -671,15 +688,12 @@ class RestReturn:
         self._n = 0
         self._at_rest = 0
         self._fired = False
-        self._last = None
+        self._reset_held()
 
     def step(self, angles) -> bool:
-        a = np.asarray(angles, dtype=float)[list(MOTION_ANGLES)]
-        if not np.all(np.isfinite(a)):
-            if self._last is None:
-                return False
-            a = np.where(np.isfinite(a), a, self._last)
-        self._last = a
+        a = self._held(angles)
+        if a is None:
+            return False
         self._buf[self._n % self.smooth_frames] = a
         self._n += 1
         if self._n < self.smooth_frames:
