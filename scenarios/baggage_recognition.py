@@ -103,9 +103,14 @@ class Config:
         noise_scale: Tracker noise multiplier of the main experiment.
         participant_seed: Seed of the participants' styles (speed, amplitude, ...).
         gamma_sweep, window_sweep, noise_sweep: Sweep values.
+        object_duration_prior: Strength (pseudo-visits of the mean dwell) of the
+            Dirichlet duration prior on the object HMMs' transitions
+            (:func:`~lfd_drake.learning.pahmm.fit_left_right_categorical`; 0: maximum
+            likelihood).
         calibration_trials: Trials of other simulated participants (another
-            ``participant_seed``) on which gamma is chosen empirically, as the paper chose
-            its gamma on a separate test set (0: skip).
+            ``participant_seed``) on which gamma and F are chosen empirically
+            (:func:`calibrate`), as the paper chose its gamma on a separate test set
+            (0: skip).
     """
 
     n_states: int = 20
@@ -116,6 +121,7 @@ class Config:
     rest_tol: float = 0.25
     none_threshold: float = 0.5
     rest_model: bool = True
+    object_duration_prior: float = 1.0
     heights_m: tuple[float, ...] = (1.62, 1.68, 1.74, 1.80, 1.88)
     locations: tuple[tuple[float, float], ...] = ((1.3, 0.35), (1.2, 0.0), (1.3, -0.35))
     noise_scale: float = 1.0
@@ -302,7 +308,8 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
     pahmm, details = PaHMM.fit(demo, config.n_states, config.n_object_states,
                                gamma=config.gamma, window=config.window,
                                min_covar=config.min_covar, rest_tol=config.rest_tol,
-                               seed=seed, return_details=True, rest_model=config.rest_model)
+                               seed=seed, return_details=True, rest_model=config.rest_model,
+                               object_duration_prior=config.object_duration_prior)
     pahmm = pahmm.with_settings(none_threshold=config.none_threshold)
     bar.update()
     single = {}
@@ -625,6 +632,8 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         **{f"confusion_{k}": _at_gamma(main[k], config.gamma)
            for k in (*OTHER_SCORINGS, *WINDOW_SCORINGS)},
         "gamma_sweep": {str(g): main["pahmm"][g] for g in gammas},
+        "gamma_window_sweep": {str(w): {str(g): by_window[w]["pahmm"][g] for g in gammas}
+                               for w in windows},
         "window_sweep": {str(w): _at_gamma(by_window[w], config.gamma) for w in windows},
         "noise_sweep": {str(k): v for k, v in noise.items()},
         "recognizer_step_us": step_us,
@@ -719,6 +728,40 @@ def _diagonal_or_none(counts) -> list:
     return [float(c[i, i] / n[i]) if n[i] > 0 else None for i in range(len(COOPERATIVE))]
 
 
+def calibrate(rows: list[dict], config: Config) -> dict:
+    """Choose each model's free decision settings on calibration trials (other participants).
+
+    The paper chose gamma "empirically by creating a test dataset of repeated behaviors and
+    selecting a value that maximizes accurate behavior predictions"; it does not give F, so
+    the same search covers both: for the PaHMM the pair of ``config.gamma_sweep`` x
+    ``config.window_sweep`` with the highest mean accuracy (diagonal mean over take, give,
+    wave) summed over ``rows``, ties going to the pair nearest the defaults (gamma first,
+    then F). The baselines have no gamma; each gets its own best F by the same rule, so
+    the comparison of calibrated models is as fair as that of the defaults.
+
+    Returns ``{"gamma", "gamma_key", "window", "accuracy": {F: {gamma: acc}}, "n_trials",
+    "baselines": {model: {"window", "accuracy": {F: acc}}}}``.
+    """
+    windows = list(rows[0]["gamma_window_sweep"])
+    acc = {w: {g: _accuracy(np.sum([np.asarray(r["gamma_window_sweep"][w][g])
+                                    for r in rows], axis=0))
+               for g in rows[0]["gamma_window_sweep"][w]} for w in windows}
+    pairs = [(w, g) for w in windows for g in acc[w]]
+    w_star, g_star = max(pairs, key=lambda p: (acc[p[0]][p[1]],
+                                               -abs(float(p[1]) - config.gamma),
+                                               -abs(int(p[0]) - config.window)))
+    baselines = {}
+    for m in MODELS:
+        if m == "pahmm":
+            continue
+        acc_m = {w: _accuracy(np.sum([np.asarray(r["window_sweep"][w][m]) for r in rows],
+                                     axis=0)) for w in rows[0]["window_sweep"]}
+        w_m = max(acc_m, key=lambda w: (acc_m[w], -abs(int(w) - config.window)))
+        baselines[m] = {"window": int(w_m), "accuracy": acc_m}
+    return {"gamma": float(g_star), "gamma_key": g_star, "window": int(w_star),
+            "accuracy": acc, "n_trials": len(rows), "baselines": baselines}
+
+
 def evaluate(config: Config, models, ctx):
     """Table III: confusion of PaHMM, HOHMM and HRIHMM over 5 participants x 3 locations."""
     from lfd_drake.eval.report import Report
@@ -728,26 +771,25 @@ def evaluate(config: Config, models, ctx):
     metrics: dict = {"n_trials": len(outcomes), "n_ok": len(ok)}
     if not ok:
         return Report(metrics=metrics, markdown="All trials failed.", outcomes=outcomes)
-    gamma_star = None
     calib_ok = []
     n_eval = len(outcomes)
     if config.calibration_trials > 0:
         calib = replace(config, participant_seed=config.participant_seed + 101,
-                        window_sweep=(config.window,), noise_sweep=())
+                        noise_sweep=())
         calib_out = ctx.run(run_trial, calib, config.calibration_trials, models=models,
-                            desc=f"{NAME} gamma calibration", seed_offset=100_003)
+                            desc=f"{NAME} calibration", seed_offset=100_003)
         calib_ok = [o.metrics for o in calib_out if o.ok]
         outcomes = outcomes + calib_out
-    if calib_ok:
-        acc = {g: _accuracy(np.sum([np.asarray(r["gamma_sweep"][g]) for r in calib_ok],
-                                   axis=0)) for g in calib_ok[0]["gamma_sweep"]}
-        gamma_star = max(acc, key=lambda g: (acc[g], -abs(float(g) - config.gamma)))
-        metrics["gamma_calibration"] = {"accuracy": acc, "gamma": float(gamma_star),
-                                        "n_trials": len(calib_ok)}
     conf = {m: np.sum([np.asarray(r["confusion"][m]) for r in ok], axis=0) for m in MODELS}
-    if gamma_star is not None:
-        conf["pahmm_calibrated"] = np.sum([np.asarray(r["gamma_sweep"][gamma_star])
-                                           for r in ok], axis=0)
+    if calib_ok:
+        metrics["calibration"] = calibrate(calib_ok, config)
+        w_star = str(metrics["calibration"]["window"])
+        g_star = metrics["calibration"]["gamma_key"]
+        conf["pahmm_calibrated"] = np.sum(
+            [np.asarray(r["gamma_window_sweep"][w_star][g_star]) for r in ok], axis=0)
+        for m, b in metrics["calibration"]["baselines"].items():
+            conf[f"{m}_calibrated"] = np.sum(
+                [np.asarray(r["window_sweep"][str(b["window"])][m]) for r in ok], axis=0)
     metrics["confusion"] = {m: (_percent(c) / 100.0).tolist() for m, c in conf.items()}
     # The same over every tick of the scripted intervals (rest ticks included), with one
     # vote per behaviour instance, ..., and split by the object window's content (mean
@@ -844,11 +886,11 @@ def _markdown(config: Config, metrics: dict) -> str:
               "in one Gaussian HMM; HOHMM (distances): joint features and the continuous "
               "object-to-torso distances (more information than the PaHMM gets)."]
     if "pahmm_calibrated" in metrics["confusion"]:
-        g = metrics["gamma_calibration"]["gamma"]
+        cal = metrics["calibration"]
         ours = 100.0 * np.asarray(metrics["confusion"]["pahmm_calibrated"])
-        lines += ["", f"PaHMM with gamma = {g:g} chosen on "
-                  f"{metrics['gamma_calibration']['n_trials']} trials of other simulated "
-                  "participants (the paper's procedure for choosing gamma):", "",
+        lines += ["", f"PaHMM with gamma = {cal['gamma']:g} and window F = {cal['window']} "
+                  f"chosen on {cal['n_trials']} trials of other simulated participants (the "
+                  "paper's procedure for choosing gamma, applied to F as well):", "",
                   "| predicted | take | give | wave |", "|---|---|---|---|"]
         for i, row in enumerate(ROWS):
             lines.append(f"| {row} | " + " | ".join(f"{v:.0f}%" for v in ours[i]) + " |")
@@ -861,10 +903,14 @@ def _markdown(config: Config, metrics: dict) -> str:
         lines.append(f"| {LABELS[m]} | " + "/".join(f"{100 * pb[b]:.1f}" for b in COOPERATIVE)
                      + f" | {100 * metrics['accuracy'][m]:.1f}% | {paper} |")
     if "pahmm_calibrated" in metrics["accuracy"]:
-        pb = metrics["per_behaviour_accuracy"]["pahmm_calibrated"]
-        lines.append("| PAHMM (calibrated gamma) | "
-                     + "/".join(f"{100 * pb[b]:.1f}" for b in COOPERATIVE)
-                     + f" | {100 * metrics['accuracy']['pahmm_calibrated']:.1f}% | — |")
+        cal = metrics["calibration"]
+        for m in MODELS:
+            pb = metrics["per_behaviour_accuracy"][f"{m}_calibrated"]
+            how = f"gamma = {cal['gamma']:g}, F = {cal['window']}" if m == "pahmm" else \
+                f"F = {cal['baselines'][m]['window']}"
+            lines.append(f"| {LABELS[m]} (calibrated: {how}) | "
+                         + "/".join(f"{100 * pb[b]:.1f}" for b in COOPERATIVE)
+                         + f" | {100 * metrics['accuracy'][f'{m}_calibrated']:.1f}% | — |")
     lines += ["", "Other scorings (mean accuracy; take / give / wave): every tick of the "
               "scripted intervals (rest ticks included); one majority vote per behaviour "
               "instance; the bare argmax over the behaviours on the scored ticks (no rest "
@@ -964,6 +1010,29 @@ def _evaluate_figures(config: Config, metrics: dict, out_dir: Path) -> list[str]
         fig.savefig(out_dir / fname, dpi=90)
         plt.close(fig)
         files.append(fname)
+    if "calibration" in metrics:  # the PaHMM's (F, gamma) grid on the calibration trials
+        cal = metrics["calibration"]
+        ws = list(cal["accuracy"])
+        gs = list(cal["accuracy"][ws[0]])
+        grid = 100 * np.array([[cal["accuracy"][w][g] for g in gs] for w in ws])
+        fig, ax = plt.subplots(figsize=(7, 4))
+        im = ax.imshow(grid, cmap="viridis", aspect="auto")
+        for r in range(len(ws)):
+            for c in range(len(gs)):
+                ax.text(c, r, f"{grid[r, c]:.1f}", ha="center", va="center", fontsize=8,
+                        color="w" if grid[r, c] < grid.max() - 5 else "k")
+        ax.plot(gs.index(cal["gamma_key"]), ws.index(str(cal["window"])), "rs", ms=18,
+                mfc="none", mew=2)
+        ax.set_xticks(range(len(gs)), gs)
+        ax.set_yticks(range(len(ws)), ws)
+        ax.set_xlabel("gamma")
+        ax.set_ylabel("window F (frames)")
+        ax.set_title(f"PaHMM mean accuracy (%) on {cal['n_trials']} calibration trials")
+        fig.colorbar(im, ax=ax)
+        fig.tight_layout()
+        fig.savefig(out_dir / "calibration.png", dpi=90)
+        plt.close(fig)
+        files.append("calibration.png")
     return files
 
 

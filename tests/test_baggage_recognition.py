@@ -115,6 +115,56 @@ def test_categorical_emissions_have_a_floor():
     assert b0.min() < 1e-3  # without the floor the unseen symbols are (nearly) impossible
 
 
+def test_duration_prior_known_values():
+    # One frame of "user", seven of "between", four of "partner"; three states, mean dwell
+    # 12 / 3 = 4. Maximum likelihood: the one-frame state never stays (a00 = 0), the second
+    # stays 6 of 7 times. kappa = 1 adds 3 stays and 1 step per row:
+    # a00 = (0 + 3) / (1 + 4) = 0.6, a11 = (6 + 3) / (7 + 4) = 9 / 11 on the hard
+    # alignment. EM's fixed point is a little soft (state 0 takes ~4 % of frame 2):
+    # 0.603 and 0.8176.
+    x = np.array([1] + [3] * 7 + [2] * 4)
+    _, t0, _ = fit_left_right_categorical(x, 3, 4, duration_prior=0.0)
+    _, t1, b1 = fit_left_right_categorical(x, 3, 4, duration_prior=1.0)
+    assert t0[0, 0] == pytest.approx(0.0, abs=1e-4)
+    assert t0[1, 1] == pytest.approx(6 / 7, abs=1e-4)
+    assert t1[0, 0] == pytest.approx(0.6, abs=0.01)
+    assert t1[1, 1] == pytest.approx(9 / 11, abs=0.01)
+    assert _left_right(t1) and t1[2, 2] == 1.0
+    assert list(b1.argmax(1)) == [1, 3, 2]
+    # A state of mean dwell keeps its maximum-likelihood value.
+    y = np.array([1] * 4 + [3] * 4 + [2] * 4)
+    _, u0, _ = fit_left_right_categorical(y, 3, 4)
+    _, u1, _ = fit_left_right_categorical(y, 3, 4, duration_prior=1.0)
+    np.testing.assert_allclose(u1, u0, atol=1e-4)
+    with pytest.raises(ValueError, match="duration_prior"):
+        fit_left_right_categorical(x, 3, 4, duration_prior=-1.0)
+
+
+def test_calibration_picks_the_best_pair_nearest_the_defaults():
+    def counts(acc):  # 4 x 3 counts with the given diagonal share in each column
+        c = np.zeros((4, 3))
+        for j in range(3):
+            c[j, j], c[3, j] = 100 * acc, 100 * (1 - acc)
+        return c.tolist()
+
+    cfg = sc.Config()
+    grid = {"30": {"0.4": 0.90, "1.0": 0.93}, "60": {"0.4": 0.93, "1.0": 0.92}}
+    base = {"hohmm": {"30": 0.8, "60": 0.85}, "hrihmm": {"30": 0.7, "60": 0.7},
+            "hohmm_distances": {"30": 0.9, "60": 0.8}}
+    rows = [{"gamma_window_sweep": {w: {g: counts(a) for g, a in gs.items()}
+                                    for w, gs in grid.items()},
+             "window_sweep": {w: {m: counts(base[m][w]) for m in base} for w in grid}}] * 2
+    cal = sc.calibrate(rows, cfg)
+    # 0.93 twice: the tie goes to gamma nearest 0.4 (F = 60), not to F nearest 30.
+    assert (cal["window"], cal["gamma"], cal["gamma_key"]) == (60, 0.4, "0.4")
+    assert cal["accuracy"]["30"]["1.0"] == pytest.approx(0.93)
+    assert cal["n_trials"] == 2
+    # Each baseline gets its own best F; a tie goes to the default F = 30.
+    assert {m: b["window"] for m, b in cal["baselines"].items()} == \
+        {"hohmm": 60, "hrihmm": 30, "hohmm_distances": 30}
+    assert cal["baselines"]["hohmm"]["accuracy"]["60"] == pytest.approx(0.85)
+
+
 def test_cooperative_flag_eq4():
     u = np.zeros((120, 8))
     u[60:, 0] = np.linspace(0, 1.5, 60)  # 0.75 rad/s from frame 60
@@ -399,13 +449,17 @@ def test_quick_evaluation_one_participant(models, tmp_path):
         inf = m["per_behaviour_accuracy_informative_window"]["pahmm"][b]
         if sh is not None:  # the main accuracy is the share-weighted mix of the two
             assert main == pytest.approx(share[b] * sh + (1 - share[b]) * inf, abs=1e-9)
-    # With gamma chosen on other participants, each behaviour is recognised on most ticks.
+    # With gamma and F chosen on other participants, each behaviour is recognised on most
+    # ticks; every model has its calibrated variant, on a window that was swept.
+    assert {f"{k}_calibrated" for k in sc.MODELS} <= set(m["confusion"])
+    assert m["calibration"]["window"] in sc.Config.quick().window_sweep
     cal = np.asarray(m["confusion"]["pahmm_calibrated"])
     assert np.all(np.diag(cal[:3]) > 0.5), np.diag(cal[:3])
     # The object model is what separates give from take: PaHMM beats the joints-only model.
     assert m["accuracy"]["pahmm_calibrated"] > m["accuracy"]["hrihmm"]
     assert m["accuracy"]["pahmm"] >= m["accuracy"]["hrihmm"] - 1e-9
     assert m["recognizer_step_us"] > 0
+    assert "calibration.png" in rep.figures
     for fig in rep.figures:
         assert (tmp_path / fig).stat().st_size > 1000
 

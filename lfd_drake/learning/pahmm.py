@@ -872,7 +872,7 @@ class Demonstration:
 
 def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
                                emission_floor: float = 0.05, n_iter: int = 50,
-                               random_state: int = 0):
+                               random_state: int = 0, duration_prior: float = 0.0):
     """Left-right categorical HMM of one symbol sequence (hmmlearn ``CategoricalHMM``).
 
     Initialisation mirrors the Gaussian left-right one: state ``j`` gets the symbol
@@ -883,6 +883,17 @@ def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
     the uniform distribution, ``B <- (1 - floor) B + floor / n_symbols``: a single
     demonstration never shows every detector error, and a zero emission would make one
     missed detection veto a behaviour.
+
+    **Duration prior** (``duration_prior = kappa > 0``): a single left-right pass visits
+    each state once, so maximum likelihood gives state ``j`` the self-transition
+    ``(d_j - 1) / d_j`` of its one observed dwell ``d_j`` -- zero for a state that the
+    demonstration crossed in one frame, which then cannot absorb a second frame of its
+    symbol. The prior is a Dirichlet on each row's allowed entries with ``kappa``
+    pseudo-visits of the mean dwell ``dbar = len(symbols) / n_states`` (the initialisation's
+    own duration): pseudo-counts ``kappa (dbar - 1)`` on the self-transition and ``kappa``
+    on the step, so the MAP estimate is ``(d_j - 1 + kappa (dbar - 1)) / (d_j + kappa
+    dbar)``. A state of mean dwell keeps its ML value; ``kappa = 1`` pulls every other dwell
+    half-way to the mean in expected-count terms. The last state is absorbing either way.
 
     Returns:
         ``(startprob (P,), transmat (P, P), emissionprob (P, n_symbols))``.
@@ -903,8 +914,16 @@ def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
     p_stay = float(np.clip(1.0 - n / len(x), 0.5, 0.999))
     start = np.zeros(n)
     start[0] = 1.0
+    kappa = float(duration_prior)
+    if not np.isfinite(kappa) or kappa < 0:
+        raise ValueError(f"duration_prior must be finite and >= 0, got {duration_prior!r}")
+    d_bar = len(x) / n
+    prior = np.ones((n, n))  # Dirichlet 1 = no pseudo-count (and the zeros stay zero)
+    idx = np.arange(n - 1)
+    prior[idx, idx] += kappa * (d_bar - 1.0)
+    prior[idx, idx + 1] += kappa
     model = CategoricalHMM(n_components=n, n_features=n_symbols, init_params="", params="te",
-                           n_iter=n_iter, random_state=random_state)
+                           n_iter=n_iter, random_state=random_state, transmat_prior=prior)
     model.startprob_ = start
     model.transmat_ = left_right_transmat(n, p_stay)
     model.emissionprob_ = emis
@@ -1346,7 +1365,7 @@ class PaHMM(_HMMBank):
             min_coop_fraction: float = 0.2, velocity_lag: int = 3,
             near_fraction: float = 0.35, observe_none: bool = False, seed: int = 0,
             tied_variance: bool = True, return_details: bool = False,
-            rest_model: bool = True):
+            rest_model: bool = True, object_duration_prior: float = 0.0):
         """Learn all models from one demonstration (segments in ``demo.labels`` order).
 
         With ``rest_model`` also the rest hypothesis (:func:`fit_rest_model`) from the
@@ -1403,7 +1422,8 @@ class PaHMM(_HMMBank):
             if not observe_none and np.count_nonzero(o_seg) >= n_object_states:
                 o_seg = o_seg[o_seg != 0]  # missed detections are not observations
             s0, t0, e0 = fit_left_right_categorical(o_seg, n_object_states, N_OBJECT_STATES,
-                                                    random_state=seed)
+                                                    random_state=seed,
+                                                    duration_prior=object_duration_prior)
             osp.append(s0)
             otm.append(t0)
             oem.append(e0)
