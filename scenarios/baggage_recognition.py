@@ -108,9 +108,11 @@ class Config:
             (:func:`~lfd_drake.learning.pahmm.fit_left_right_categorical`; 0: maximum
             likelihood).
         calibration_trials: Trials of other simulated participants (another
-            ``participant_seed``) on which gamma and F are chosen empirically
-            (:func:`calibrate`), as the paper chose its gamma on a separate test set
-            (0: skip).
+            ``participant_seed``: other speeds, amplitudes and wave cycles) on which gamma
+            and F are chosen empirically (:func:`calibrate`), as the paper chose its gamma
+            on a separate test set (0: skip). Trials run through heights and locations as
+            the evaluation's do, so the default 15 covers every height at every location
+            once (6, the earlier default, covered only the two shortest participants).
     """
 
     n_states: int = 20
@@ -129,7 +131,7 @@ class Config:
     gamma_sweep: tuple[float, ...] = (0.0, 0.1, 0.2, 0.4, 0.7, 1.0, 1.5, 2.0)
     window_sweep: tuple[int, ...] = (10, 20, 30, 45, 60, 90)
     noise_sweep: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 3.0)
-    calibration_trials: int = 6
+    calibration_trials: int = 15  # one pass of 5 heights x 3 locations, other styles
 
     @classmethod
     def quick(cls) -> Config:

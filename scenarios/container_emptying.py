@@ -283,6 +283,23 @@ def ball_in_box(plant, plant_ctx, mount, ball) -> np.ndarray:
     return X_WC.inverse() @ plant.EvalBodyPoseInWorld(plant_ctx, ball).translation()
 
 
+#: The ball has left the box when its centre is this far below the floor (m, box frame).
+EXIT_DEPTH_M = -0.02
+
+
+def crossing_time(t_prev: float, z_prev, t: float, z: float, level: float) -> float:
+    """When a falling ball crossed ``level``: linear interpolation between two samples.
+
+    The simulation is checked every 20 ms; the first sample below ``level`` at ``t``
+    (height ``z``) and the one before at ``t_prev`` (``z_prev``, ``None`` if there is none)
+    bracket the crossing, so the time to empty is not quantised to the check period.
+    Without a bracketing sample above ``level`` the sample time ``t`` is returned.
+    """
+    if z_prev is None or not z_prev > level or not z < level:
+        return float(t)
+    return float(t_prev + (t - t_prev) * (z_prev - level) / (z_prev - z))
+
+
 def exited_through_hole(p_exit, max_z: float) -> bool:
     """Whether a ball first seen 2 cm below the floor at ``p_exit`` left through the hole.
 
@@ -334,18 +351,20 @@ def simulate(config: Config, *, driver: str, start_xy, seed: int, models=None,
     max_z = -np.inf
     start = time.perf_counter()
     t = 0.0
+    z_prev = None
     while t < limit - 1e-9:
-        t = min(t + chunk, limit)
+        t_prev, t = t, min(t + chunk, limit)
         simulator.AdvanceTo(t)
         p = ball_in_box(plant, pc, mount, ball)
         if t_exit is None:
             max_z = max(max_z, float(p[2]))
-            if p[2] < -0.02:
-                t_exit = t - t0
+            if p[2] < EXIT_DEPTH_M:
+                t_exit = crossing_time(t_prev, z_prev, t, float(p[2]), EXIT_DEPTH_M) - t0
                 spilled = not exited_through_hole(p, max_z)
                 if hold_after_s <= 0:
                     break
                 limit = min(limit, t + hold_after_s)
+            z_prev = float(p[2])
     wall = time.perf_counter() - start
     logs = {k: v.FindLog(ctx) for k, v in h["logs"].items()}
     tt = logs["wrench"].sample_times() - t0
@@ -545,11 +564,14 @@ def centre_radius(config: Config) -> float:
 def centre_position(config: Config, index: int) -> np.ndarray:
     """Centre start ``index``: uniform in the disc of :func:`centre_radius` at the centre.
 
-    Seeded by ``(random_seed, 1, index)``, a stream separate from :func:`random_position`.
+    Seeded by ``(random_seed, index, 1)``, a stream separate from :func:`random_position`'s
+    ``(random_seed, index)`` (a stream path ending in zeros equals the shorter path, see
+    :func:`~lfd_drake.learning.random.make_rng`: the earlier ``(random_seed, 1, index)``
+    made centre start 0 the same draws as random start 1).
     """
     from lfd_drake.learning.random import make_rng
 
-    rng = make_rng(config.random_seed, 1, index)
+    rng = make_rng(config.random_seed, index, 1)
     r = centre_radius(config) * np.sqrt(rng.uniform())
     phi = rng.uniform(0.0, 2 * np.pi)
     return np.array([r * np.cos(phi), r * np.sin(phi)])

@@ -495,6 +495,16 @@ def test_exit_and_random_starts_respect_the_hole():
         assert abs(x) >= 0.045  # no trained start is in line with the hole
 
 
+def test_exit_time_is_interpolated_between_checks():
+    # Checked at 0.40 s (2 mm above the exit level) and 0.42 s (8 mm below): crossed at
+    # 0.40 + 0.02 * 2 / 10 = 0.404 s.
+    lvl = ce.EXIT_DEPTH_M
+    assert ce.crossing_time(0.40, lvl + 0.002, 0.42, lvl - 0.008, lvl) == pytest.approx(0.404)
+    # No bracketing sample above the level: the sample time itself.
+    assert ce.crossing_time(0.0, None, 0.02, lvl - 0.01, lvl) == pytest.approx(0.02)
+    assert ce.crossing_time(0.4, lvl - 0.001, 0.42, lvl - 0.01, lvl) == pytest.approx(0.42)
+
+
 def test_mutual_information_ranks_the_locating_torques_over_the_forces(small_models):
     """Ty (which side of the hole the ball is on) ranks first; Tx beats every force.
 
@@ -582,6 +592,15 @@ def test_centre_starts_lie_in_the_derived_disc_and_are_seeded():
     assert not np.allclose(ce.centre_position(cfg, 7), ce.centre_position(cfg, 8))
     other = ce.Config(random_seed=cfg.random_seed + 1)
     assert not np.allclose(ce.centre_position(cfg, 7), ce.centre_position(other, 7))
+    # No centre start reuses a random start's draws: rebuild each centre start from the
+    # first two uniforms of every random-start stream (the polar map centre_position uses).
+    from lfd_drake.learning.random import make_rng
+
+    for j in range(40):
+        u = make_rng(cfg.random_seed, j).uniform(size=2)
+        rebuilt = r * np.sqrt(u[0]) * np.array([np.cos(2 * np.pi * u[1]),
+                                                np.sin(2 * np.pi * u[1])])
+        assert not np.any(np.all(np.isclose(xy[:40], rebuilt), axis=1)), j
     with pytest.raises(ValueError, match="n_centre"):
         ce.Config(n_centre=-1)
 

@@ -18,5 +18,11 @@ def trial_seed(seed: int, trial_id: int) -> int:
 
 
 def make_rng(seed: int, *stream: int) -> np.random.Generator:
-    """A generator for ``seed`` and an optional stream path (e.g. ``make_rng(s, trial, 3)``)."""
+    """A generator for ``seed`` and an optional stream path (e.g. ``make_rng(s, trial, 3)``).
+
+    Caveat: :class:`numpy.random.SeedSequence` pads its entropy with zeros, so a path that
+    ends in zeros gives the same generator as the path without them (``make_rng(s, 1, 0)``
+    is ``make_rng(s, 1)``). Keep stream tags of one namespace non-zero in the last place, or
+    of equal length.
+    """
     return np.random.default_rng(np.random.SeedSequence([int(seed), *map(int, stream)]))
