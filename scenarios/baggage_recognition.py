@@ -270,7 +270,9 @@ def simulate(diagram, handles, duration_s: float, recording=None) -> dict:
     start = time.perf_counter()
     sim.AdvanceTo(duration_s)
     wall = time.perf_counter() - start
-    out = {"wall_s": wall}
+    out = {"wall_s": wall, "tracker_errors": {
+        name: tr.error_counts(tr.GetMyContextFromRoot(ctx))
+        for name, tr in handles["systems"]["trackers"].items()}}
     for name, logger in handles["logs"].items():
         log = logger.FindLog(ctx)
         out[name] = log.data().T.copy()
@@ -305,7 +307,7 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
     from lfd_drake.learning.pahmm import PaHMM, SingleLayerHMM, single_layer_observations
 
     bar = tqdm(total=3, desc=f"{NAME} teach", disable=not progress, leave=False)
-    demo, script, _ = _demonstration(config, seed)
+    demo, script, demo_logs = _demonstration(config, seed)
     bar.update()
     pahmm, details = PaHMM.fit(demo, config.n_states, config.n_object_states,
                                gamma=config.gamma, window=config.window,
@@ -337,7 +339,9 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
             "segments_s": [(a / fps, b / fps) for a, b in details["segments"]],
             "script_behaviours": script.behaviours,
             "cooperative": pahmm.cooperative.tolist(),
-            "demo_duration_s": script.duration_s}
+            "demo_duration_s": script.duration_s,
+            "demo_tracker_errors": {**demo_logs["tracker_errors"],
+                                    "frames": int(len(demo_logs["t"]))}}
 
 
 # ================================================================== trials
@@ -643,6 +647,7 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         "online_confusion": on_counts, "online_rest_ticks": n_rest,
         "online_named_at_rest": n_named,
         "sim_wall_s": logs["wall_s"],
+        "tracker_errors": logs["tracker_errors"]["user"],
         "n_ticks": len(feats),
     }
 
@@ -860,6 +865,15 @@ def evaluate(config: Config, models, ctx):
                              "accuracy": {m: _accuracy(o.metrics["confusion"][m])
                                           for m in MODELS} if o.ok else None}
                             for i, o in enumerate(outcomes)]
+    # How often the tracker's error modes fired (occlusion: an elbow or wrist hidden by the
+    # bag, counted per joint and frame; dropout: the whole skeleton lost).
+    n_frames = sum(r["n_ticks"] for r in ok)
+    n_occ = sum(r["tracker_errors"]["occluded_joint_frames"] for r in ok)
+    metrics["tracker_errors"] = {
+        "frames": n_frames, "occluded_joint_frames": n_occ,
+        "dropout_frames": sum(r["tracker_errors"]["dropout_frames"] for r in ok),
+        "occluded_arm_joint_share": n_occ / max(4 * n_frames, 1),
+        "demonstration": models.get("demo_tracker_errors")}
     metrics["demo_segments_s"] = models["segments_s"]
     metrics["cooperative"] = dict(zip(models["pahmm"].names,
                                       map(bool, models["pahmm"].cooperative), strict=True))

@@ -459,6 +459,12 @@ def test_quick_evaluation_one_participant(models, tmp_path):
     assert m["accuracy"]["pahmm_calibrated"] > m["accuracy"]["hrihmm"]
     assert m["accuracy"]["pahmm"] >= m["accuracy"]["hrihmm"] - 1e-9
     assert m["recognizer_step_us"] > 0
+    # The tracker's error counts come from the trackers' own state, per trial and in total.
+    te = m["tracker_errors"]
+    assert te["frames"] > 0 and te["dropout_frames"] > 0  # this seed drops some frames
+    assert 0.0 <= te["occluded_arm_joint_share"] <= 1.0
+    assert te["occluded_joint_frames"] == round(4 * te["frames"] * te["occluded_arm_joint_share"])
+    assert te["demonstration"]["frames"] > 0 and set(te["demonstration"]) >= {"user", "partner"}
     assert "calibration.png" in rep.figures
     for fig in rep.figures:
         assert (tmp_path / fig).stat().st_size > 1000

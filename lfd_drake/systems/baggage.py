@@ -556,6 +556,13 @@ class SkeletonTracker(LeafSystem):
         self.DeclareVectorOutputPort("true_skeleton", 21, self._out("true"),
                                      {self.abstract_state_ticket(self._state)})
 
+    def error_counts(self, context) -> dict:
+        """Tracker errors so far: ``{"occluded_joint_frames", "dropout_frames"}`` (an
+        occluded joint counts once per frame it is hidden)."""
+        noise = context.get_abstract_state(self._state).get_value()["noise"]
+        return {"occluded_joint_frames": int(noise.n_occluded),
+                "dropout_frames": int(noise.n_dropped)}
+
     def _out(self, key):
         def calc(context, output):
             v = context.get_abstract_state(self._state).get_value()[key]
