@@ -633,7 +633,13 @@ def _top_joints(models, k=2) -> list[int]:
     return list(np.argsort(-y.std(axis=0))[:k])
 
 
-COLORS = ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple", "tab:brown")
+COLORS = ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple", "tab:brown",
+          "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+
+
+def _colour(i: int) -> str:
+    """Colour of state / joint ``i`` (cycles, so any ``n_states`` can be drawn)."""
+    return COLORS[i % len(COLORS)]
 JOINT_NAMES = ("ω1 pan", "ω2 lift", "ω3 elbow", "ω4 wrist1", "ω5 wrist2", "ω6 wrist3")
 
 
@@ -655,9 +661,9 @@ def figure_hmm(models, gmra, demos, path: Path, title: str):
         axes[1].plot(d.omega[:, jt[0]], d.omega[:, jt[1]], color="0.7", lw=0.5)
     for i in range(gmra.n_states):
         mu, cov = gmra.means[i], gmra.covars[i]
-        _ellipse(axes[0], mu[:2], cov[:2, :2], COLORS[i % 6], f"state {i}")
+        _ellipse(axes[0], mu[:2], cov[:2, :2], _colour(i), f"state {i}")
         o = [d_in + jt[0], d_in + jt[1]]
-        _ellipse(axes[1], mu[o], cov[np.ix_(o, o)], COLORS[i % 6], f"state {i}")
+        _ellipse(axes[1], mu[o], cov[np.ix_(o, o)], _colour(i), f"state {i}")
     axes[0].set_xlabel(f"{WRENCH_CHANNELS[sel[0]]} (N m)")
     axes[0].set_ylabel(f"{WRENCH_CHANNELS[sel[1]]} (N m)")
     axes[0].set_title("input space")
@@ -730,8 +736,8 @@ def figure_multivalued(models, config, path: Path, pair) -> dict:
     axes[0].set_ylabel("selected torques (N m)")
     for i in range(g.n_states):
         lw = 2.0 if i in pair["states"] else 0.8
-        axes[1].plot(d.t, alpha[:, i], color=COLORS[i], lw=lw, label=f"state {i}")
-        axes[2].plot(d.t, resp[:, i], color=COLORS[i], lw=lw)
+        axes[1].plot(d.t, alpha[:, i], color=_colour(i), lw=lw, label=f"state {i}")
+        axes[2].plot(d.t, resp[:, i], color=_colour(i), lw=lw)
     axes[1].set_ylabel("HMM α_t (GMRa)")
     axes[2].set_ylabel("GMM weights (GMR)")
     axes[2].set_xlabel("t (s)")
@@ -768,13 +774,13 @@ def figure_traces(models, config, path: Path, robot: Demo | None = None,
     axes[0].legend(fontsize=8)
     axes[0].set_title(f"held-out demonstration from position {d.position_id}")
     for k, j in enumerate(jt):
-        axes[1].plot(d.t, d.q[:, j] - d.q[0, j], color=COLORS[k], label=f"q{j + 1} teacher")
-        axes[1].plot(d.t, q_a[:, j], color=COLORS[k], ls="--", label=f"q{j + 1} GMRa (LOO)")
-        axes[2].plot(d.t, d.omega[:, j], color=COLORS[k], label=f"ω{j + 1} teacher")
-        axes[2].plot(d.t, y_a[:, j], color=COLORS[k], ls="--", label=f"ω{j + 1} GMRa")
+        axes[1].plot(d.t, d.q[:, j] - d.q[0, j], color=_colour(k), label=f"q{j + 1} teacher")
+        axes[1].plot(d.t, q_a[:, j], color=_colour(k), ls="--", label=f"q{j + 1} GMRa (LOO)")
+        axes[2].plot(d.t, d.omega[:, j], color=_colour(k), label=f"ω{j + 1} teacher")
+        axes[2].plot(d.t, y_a[:, j], color=_colour(k), ls="--", label=f"ω{j + 1} GMRa")
     if robot is not None and len(robot.t):
         for k, j in enumerate(jt):
-            axes[1].plot(robot.t, robot.q[:, j] - robot.q[0, j], color=COLORS[k], ls=":",
+            axes[1].plot(robot.t, robot.q[:, j] - robot.q[0, j], color=_colour(k), ls=":",
                          label=f"q{j + 1} robot closed loop")
     axes[1].set_ylabel("q - q(0) (rad)")
     axes[2].set_ylabel("joint velocity (rad/s)")
