@@ -640,6 +640,8 @@ COLORS = ("tab:blue", "tab:red", "tab:green", "tab:orange", "tab:purple", "tab:b
 def _colour(i: int) -> str:
     """Colour of state / joint ``i`` (cycles, so any ``n_states`` can be drawn)."""
     return COLORS[i % len(COLORS)]
+
+
 JOINT_NAMES = ("ω1 pan", "ω2 lift", "ω3 elbow", "ω4 wrist1", "ω5 wrist2", "ω6 wrist3")
 
 

@@ -1370,7 +1370,9 @@ class PaHMM(_HMMBank):
 
         With ``rest_model`` also the rest hypothesis (:func:`fit_rest_model`) from the
         frames where the user is at rest by the segmentation's own test
-        (:func:`away_from_rest`).
+        (:func:`away_from_rest`). ``object_duration_prior`` is the object HMMs' duration
+        prior kappa (:func:`fit_left_right_categorical`; 0, the default here, is maximum
+        likelihood; the scenario uses 1).
 
         Returns:
             The fitted :class:`PaHMM`, or ``(pahmm, details)`` with ``details`` holding the
