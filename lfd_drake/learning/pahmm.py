@@ -1365,14 +1365,14 @@ class PaHMM(_HMMBank):
             min_coop_fraction: float = 0.2, velocity_lag: int = 3,
             near_fraction: float = 0.35, observe_none: bool = False, seed: int = 0,
             tied_variance: bool = True, return_details: bool = False,
-            rest_model: bool = True, object_duration_prior: float = 0.0):
+            rest_model: bool = True, object_duration_prior: float = 1.0):
         """Learn all models from one demonstration (segments in ``demo.labels`` order).
 
         With ``rest_model`` also the rest hypothesis (:func:`fit_rest_model`) from the
         frames where the user is at rest by the segmentation's own test
         (:func:`away_from_rest`). ``object_duration_prior`` is the object HMMs' duration
-        prior kappa (:func:`fit_left_right_categorical`; 0, the default here, is maximum
-        likelihood; the scenario uses 1).
+        prior kappa (:func:`fit_left_right_categorical`; 1 as in the scenario, 0 is maximum
+        likelihood).
 
         Returns:
             The fitted :class:`PaHMM`, or ``(pahmm, details)`` with ``details`` holding the
