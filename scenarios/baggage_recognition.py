@@ -592,7 +592,8 @@ def _episode(config: Config, models, trial_id: int, seed: int, recording=None):
     perf, loc, part, rep = _participant(config, trial_id)
     script = participant_script(make_rng(seed, 1), perf)
     diagram, h = build_diagram(script, kind="participant", height_m=perf.height_m,
-                               location=config.locations[loc], pahmm=models["pahmm"],
+                               location=config.locations[loc],
+                               pahmm=models.get("pahmm_online", models["pahmm"]),
                                seed=seed, noise_scale=config.noise_scale, recording=recording)
     logs = simulate(diagram, h, script.duration_s, recording)
     return script, logs, {"participant": part, "location": loc, "repetition": rep,
@@ -773,23 +774,32 @@ def evaluate(config: Config, models, ctx):
     """Table III: confusion of PaHMM, HOHMM and HRIHMM over 5 participants x 3 locations."""
     from lfd_drake.eval.report import Report
 
-    outcomes = ctx.run(run_trial, config, ctx.n_trials, models=models, desc=NAME)
-    ok = [o.metrics for o in outcomes if o.ok]
-    metrics: dict = {"n_trials": len(outcomes), "n_ok": len(ok)}
-    if not ok:
-        return Report(metrics=metrics, markdown="All trials failed.", outcomes=outcomes)
-    calib_ok = []
-    n_eval = len(outcomes)
+    # Calibration first (other participants), so that the recogniser running online in the
+    # evaluation trials uses the calibrated (gamma, F); the offline scorings set their own
+    # gamma and F and do not depend on it.
+    calib_out, cal = [], None
     if config.calibration_trials > 0:
         calib = replace(config, participant_seed=config.participant_seed + 101,
                         noise_sweep=())
         calib_out = ctx.run(run_trial, calib, config.calibration_trials, models=models,
                             desc=f"{NAME} calibration", seed_offset=100_003)
         calib_ok = [o.metrics for o in calib_out if o.ok]
-        outcomes = outcomes + calib_out
+        if calib_ok:
+            cal = calibrate(calib_ok, config)
+    online_pa = models["pahmm"] if cal is None else models["pahmm"].with_settings(
+        gamma=cal["gamma"], window=cal["window"])
+    outcomes = ctx.run(run_trial, config, ctx.n_trials,
+                       models={**models, "pahmm_online": online_pa}, desc=NAME)
+    ok = [o.metrics for o in outcomes if o.ok]
+    n_eval = len(outcomes)
+    outcomes = outcomes + calib_out
+    metrics: dict = {"n_trials": n_eval, "n_ok": len(ok)}
+    if not ok:
+        return Report(metrics=metrics, markdown="All trials failed.", outcomes=outcomes)
     conf = {m: np.sum([np.asarray(r["confusion"][m]) for r in ok], axis=0) for m in MODELS}
-    if calib_ok:
-        metrics["calibration"] = calibrate(calib_ok, config)
+    if cal is not None:
+        metrics["calibration"] = cal
+        online_pa.save(Path(ctx.out_dir) / "pahmm_calibrated.npz")
         w_star = str(metrics["calibration"]["window"])
         g_star = metrics["calibration"]["gamma_key"]
         conf["pahmm_calibrated"] = np.sum(
@@ -820,6 +830,7 @@ def evaluate(config: Config, models, ctx):
     oc = np.sum([np.asarray(r["online_confusion"]) for r in ok], axis=0)
     n_rest = sum(r["online_rest_ticks"] for r in ok)
     metrics["online"] = {
+        "gamma": float(online_pa.gamma), "window": int(online_pa.window),
         "confusion": (_percent(oc) / 100.0).tolist(), "accuracy": _accuracy(oc),
         "per_behaviour_accuracy": dict(zip(COOPERATIVE, _diagonal_or_none(oc), strict=True)),
         "named_at_rest": sum(r["online_named_at_rest"] for r in ok) / max(n_rest, 1),

@@ -465,6 +465,11 @@ def test_quick_evaluation_one_participant(models, tmp_path):
     assert 0.0 <= te["occluded_arm_joint_share"] <= 1.0
     assert te["occluded_joint_frames"] == round(4 * te["frames"] * te["occluded_arm_joint_share"])
     assert te["demonstration"]["frames"] > 0 and set(te["demonstration"]) >= {"user", "partner"}
+    # The recogniser ran online with the calibrated settings, and is saved with them.
+    assert (m["online"]["gamma"], m["online"]["window"]) == \
+        (m["calibration"]["gamma"], m["calibration"]["window"])
+    saved = PaHMM.load(tmp_path / "pahmm_calibrated.npz")
+    assert (saved.gamma, saved.window) == (m["calibration"]["gamma"], m["calibration"]["window"])
     assert "calibration.png" in rep.figures
     for fig in rep.figures:
         assert (tmp_path / fig).stat().st_size > 1000
