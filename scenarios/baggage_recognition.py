@@ -530,6 +530,8 @@ def online_scores(online, clips, moving, names, skip_s: float = 1.0):
     (``~moving``) outside every cooperative clip -- waiting between behaviours, during the
     partner's scan -- after the first ``skip_s``; the right output there is *none*.
     """
+    from lfd_drake.systems.baggage import RATE_HZ
+
     online = np.asarray(online, dtype=int)
     counts = np.zeros((4, 3))
     inside = np.zeros(len(online), dtype=bool)
@@ -537,7 +539,7 @@ def online_scores(online, clips, moving, names, skip_s: float = 1.0):
         _count(online[a:b], name, names, counts, 0, moving[a:b])
         inside[a:b] = True
     rest = ~np.asarray(moving, dtype=bool) & ~inside
-    rest[:int(round(skip_s * 30.0))] = False
+    rest[:int(round(skip_s * RATE_HZ))] = False
     return counts, int(rest.sum()), int(np.count_nonzero(online[rest] >= 0))
 
 
@@ -638,7 +640,6 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         "confusion": _at_gamma(main, config.gamma),
         **{f"confusion_{k}": _at_gamma(main[k], config.gamma)
            for k in (*OTHER_SCORINGS, *WINDOW_SCORINGS)},
-        "gamma_sweep": {str(g): main["pahmm"][g] for g in gammas},
         "gamma_window_sweep": {str(w): {str(g): by_window[w]["pahmm"][g] for g in gammas}
                                for w in windows},
         "window_sweep": {str(w): _at_gamma(by_window[w], config.gamma) for w in windows},
@@ -800,11 +801,10 @@ def evaluate(config: Config, models, ctx):
     if cal is not None:
         metrics["calibration"] = cal
         online_pa.save(Path(ctx.out_dir) / "pahmm_calibrated.npz")
-        w_star = str(metrics["calibration"]["window"])
-        g_star = metrics["calibration"]["gamma_key"]
+        w_star, g_star = str(cal["window"]), cal["gamma_key"]
         conf["pahmm_calibrated"] = np.sum(
             [np.asarray(r["gamma_window_sweep"][w_star][g_star]) for r in ok], axis=0)
-        for m, b in metrics["calibration"]["baselines"].items():
+        for m, b in cal["baselines"].items():
             conf[f"{m}_calibrated"] = np.sum(
                 [np.asarray(r["window_sweep"][str(b["window"])][m]) for r in ok], axis=0)
     metrics["confusion"] = {m: (_percent(c) / 100.0).tolist() for m, c in conf.items()}
@@ -851,9 +851,10 @@ def evaluate(config: Config, models, ctx):
         m: [_accuracy(np.sum([np.asarray(r["confusion"][m]) for r in ok
                               if r["participant"] == k], axis=0))
             for k in sorted({r["participant"] for r in ok})] for m in MODELS}
-    gkeys = list(ok[0]["gamma_sweep"])
-    metrics["gamma_sweep"] = {g: _accuracy(np.sum([np.asarray(r["gamma_sweep"][g])
-                                                   for r in ok], axis=0)) for g in gkeys}
+    by_gamma = [r["gamma_window_sweep"][str(config.window)] for r in ok]
+    gkeys = list(by_gamma[0])
+    metrics["gamma_sweep"] = {g: _accuracy(np.sum([np.asarray(r[g]) for r in by_gamma],
+                                                  axis=0)) for g in gkeys}
     wkeys = list(ok[0]["window_sweep"])
     metrics["window_sweep"] = {w: {m: _accuracy(np.sum([np.asarray(r["window_sweep"][w][m])
                                                         for r in ok], axis=0))

@@ -234,8 +234,11 @@ class Config:
         unknown = (set(self.behaviour_mix) | set(self.plan)) - set(BEHAVIOURS)
         if unknown:
             raise ValueError(f"unknown behaviours in behaviour_mix: {sorted(unknown)}")
-        if not 1.40 <= self.partner_height_m <= 2.10:  # models.HUMAN_HEIGHT_RANGE
-            raise ValueError(f"partner_height_m must be in [1.40, 2.10], got "
+        from lfd_drake.systems.models import HUMAN_HEIGHT_RANGE
+
+        lo, hi = HUMAN_HEIGHT_RANGE
+        if not lo <= self.partner_height_m <= hi:
+            raise ValueError(f"partner_height_m must be in [{lo:.2f}, {hi:.2f}], got "
                              f"{self.partner_height_m}")
         if self.gmr_mode not in ("input", "joint", "mixed"):
             raise ValueError(f"gmr_mode must be 'input', 'joint' or 'mixed', got "

@@ -733,6 +733,12 @@ class OnlineState:
     rest_obj: RestScorer | None = None
     settle: RestReturn | None = None
 
+    def restart(self) -> None:
+        """Restart every window scorer (the next observation is an onset)."""
+        for sc in (self.hri, self.obj, self.rest_hri, self.rest_obj):
+            if sc is not None:
+                sc.reset()
+
 
 # ============================================================ decision layer
 def _posterior(ll: np.ndarray, n_scalars: float, candidates: np.ndarray) -> np.ndarray:
@@ -1524,15 +1530,11 @@ class PaHMM(_HMMBank):
             st.recent.append((x.copy(), int(object_symbol)))
             del st.recent[:-st.onset.lag]
             if st.onset.step(x[:N_ANGLES]):
-                for sc in (st.hri, st.obj, st.rest_hri, st.rest_obj):
-                    if sc is not None:
-                        sc.reset()
+                st.restart()
                 for xr, sr in st.recent[:-1]:
                     self._absorb(st, xr, sr)
         if st.settle is not None and st.settle.step(x[:N_ANGLES]):
-            for sc in (st.hri, st.obj, st.rest_hri, st.rest_obj):
-                if sc is not None:
-                    sc.reset()
+            st.restart()
         ll_h, n_h, states, ll_o, n_o, r_h, r_o = self._absorb(st, x, object_symbol)
         self.last_ll = (ll_h, n_h, ll_o, n_o)
         kw = {"candidates": self.cooperative, "min_observed": self.min_observed,
