@@ -98,6 +98,12 @@ class Config:
             model (the "threshold" scoring; with a rest model *none* is rest winning).
         rest_model: Learn and use the rest hypothesis (all models, both layers) from the
             demonstration's frames where the user is at rest.
+        rest_object: The object layer's rest model, ``"sticky"`` (the bag stays where it
+            lies, :func:`~lfd_drake.learning.pahmm.sticky_rest_object_model`) or
+            ``"histogram"`` (one state emitting the resting places' shares).
+        rest_window: Frames on which rest is detected (``F_r`` of
+            :func:`~lfd_drake.learning.pahmm.decide_two_stage`, all models; ``None``: the
+            models' ``min_observed``, 5; 0: one window for both questions).
         heights_m: The participants' heights.
         locations: Participant positions (x, y) in front of Baxter (facing it).
         noise_scale: Tracker noise multiplier of the main experiment.
@@ -123,6 +129,8 @@ class Config:
     rest_tol: float = 0.25
     none_threshold: float = 0.5
     rest_model: bool = True
+    rest_object: str = "sticky"
+    rest_window: int | None = None
     object_duration_prior: float = 1.0
     heights_m: tuple[float, ...] = (1.62, 1.68, 1.74, 1.80, 1.88)
     locations: tuple[tuple[float, float], ...] = ((1.3, 0.35), (1.2, 0.0), (1.3, -0.35))
@@ -314,7 +322,9 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
                                min_covar=config.min_covar, rest_tol=config.rest_tol,
                                seed=seed, return_details=True, rest_model=config.rest_model,
                                object_duration_prior=config.object_duration_prior)
-    pahmm = pahmm.with_settings(none_threshold=config.none_threshold)
+    pahmm = pahmm.with_settings(none_threshold=config.none_threshold,
+                                rest_object=config.rest_object,
+                                rest_window=config.rest_window)
     bar.update()
     single = {}
     for key, inp in (("hohmm", "state"), ("hohmm_distances", "distances")):
@@ -330,7 +340,7 @@ def teach(config: Config, seed: int, progress: bool = True) -> dict:
             observe_none=pahmm.observe_none, rest=rest,
             rest_groups=details["rest_object_states"] if config.rest_model else None,
             standardiser=(pahmm.feature_mean, pahmm.feature_std),
-        ).with_settings(none_threshold=config.none_threshold)
+        ).with_settings(none_threshold=config.none_threshold, rest_window=config.rest_window)
     hrihmm = SingleLayerHMM.from_pahmm(pahmm)
     bar.update()
     bar.close()
@@ -414,11 +424,13 @@ def shared_object_window(object_states, window: int) -> np.ndarray:
 
 
 def _decide_series(ll_h, n_h, ll_o, n_o, gamma, cand, min_obs, thr, dim, rest_h=None,
-                   rest_o=None):
+                   rest_o=None, tail=None):
     """Decisions over a clip: :func:`decide`, or with the rest hypothesis
     (:func:`decide_with_rest`) when ``rest_h`` (and, with an object layer, ``rest_o``) are
-    the rest model's window log-likelihoods."""
-    from lfd_drake.learning.pahmm import decide, decide_with_rest
+    the rest model's window log-likelihoods, and with rest detected on the last frames
+    (:func:`decide_two_stage`) when ``tail`` holds the ticks' tail scores (the object
+    parts are dropped when ``ll_o`` is ``None``)."""
+    from lfd_drake.learning.pahmm import decide, decide_two_stage, decide_with_rest
 
     kw = {"candidates": cand, "min_observed": min_obs, "none_threshold": thr,
           "dim_hri": dim}
@@ -428,9 +440,16 @@ def _decide_series(ll_h, n_h, ll_o, n_o, gamma, cand, min_obs, thr, dim, rest_h=
         no = 0 if n_o is None else int(n_o[t])
         if rest_h is None:
             out.append(decide(ll_h[t], int(n_h[t]), lo, no, gamma, **kw)[0])
-        else:
-            out.append(decide_with_rest(ll_h[t], int(n_h[t]), lo, no, gamma, rest_h[t],
-                                        None if rest_o is None else rest_o[t], **kw)[0])
+            continue
+        ro = None if rest_o is None else rest_o[t]
+        if tail is None:
+            out.append(decide_with_rest(ll_h[t], int(n_h[t]), lo, no, gamma, rest_h[t], ro,
+                                        **kw)[0])
+            continue
+        th, tn, to, tno, trh, tro = tail[t]
+        tl = (th, tn, None, 0, trh, None) if ll_o is None else (th, tn, to, tno, trh, tro)
+        out.append(decide_two_stage((ll_h[t], int(n_h[t]), lo, no, rest_h[t], ro), tl,
+                                    gamma, **kw)[0])
     return np.array(out)
 
 
@@ -491,12 +510,14 @@ def _score_clips(models, clips, feats, obj, dist, gammas, window, moving=None,
                 h = hs[m]
                 return _decide_series(h["ll"], h["n"], None, None, 0.0, cand,
                                       single[m].min_observed, thr, single[m].n_features,
-                                      h.get("ll_rest") if rest else None)
+                                      h.get("ll_rest") if rest else None,
+                                      tail=h.get("tail") if rest else None)
             obj_ll = (None, None) if m == "hrihmm" else (ws["ll_obj"], ws["n_obj"])
             rest_ll = (ws.get("ll_rest_hri"), None if m == "hrihmm" else
                        ws.get("ll_rest_obj")) if rest else (None, None)
             return _decide_series(ws["ll_hri"], ws["n_hri"], *obj_ll, g or 0.0, cand,
-                                  pa.min_observed, thr, pa.means.shape[2], *rest_ll)
+                                  pa.min_observed, thr, pa.means.shape[2], *rest_ll,
+                                  tail=ws.get("tail") if rest else None)
 
         keys = [("pahmm", g) for g in gammas] + [(m, None) for m in MODELS if m != "pahmm"]
         for m, g in keys:

@@ -333,9 +333,19 @@ def test_nan_features_degrade_to_object_model_then_none(models):
     pa = models["pahmm"]
     pa.reset()
     nan = np.full(16, np.nan)
-    for _ in range(20):
-        rec = pa.step(nan, 2)  # bag with the partner: the start of "give"
-    assert rec.behaviour == pa.names.index("give")
+    # Joints all missing (occlusion): the object layer alone decides. A bag carried from
+    # the user through "between" to the partner is take's signature, the reverse give's.
+    for name, path in (("take", (1, 3, 2)), ("give", (2, 3, 1))):
+        pa.reset()
+        for symbol in np.repeat(path, 10):
+            rec = pa.step(nan, int(symbol))
+        assert rec.behaviour == pa.names.index(name), name
+    # A bag lying still with the partner is what rest looks like as much as the start of
+    # give (sticky rest object model): without the body there is no behaviour to name.
+    pa.reset()
+    for _ in range(30):
+        rec = pa.step(nan, 2)
+    assert rec.behaviour == -1
     pa.reset()
     for _ in range(10):
         rec = pa.step(nan, -1)
@@ -376,7 +386,14 @@ def test_recognizer_system_through_ports(models):
     b = DiagramBuilder()
     rec = b.AddNamedSystem("recognizer", PaHMMRecognizer(pa))
     feat = b.AddSystem(ConstantVectorSource(np.full(16, np.nan)))  # occluded user
-    obj = b.AddSystem(ConstantVectorSource([2.0]))
+    # The bag carried from the partner through "between" to the user (give's signature),
+    # one third of a second each, as a zero-order hold.
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    path = PiecewisePolynomial.ZeroOrderHold([0.0, 1 / 3, 2 / 3, 2.0],
+                                             np.array([[2.0, 3.0, 1.0, 1.0]]))
+    obj = b.AddSystem(TrajectorySource(path))
     b.Connect(feat.get_output_port(), rec.GetInputPort("user_features"))
     b.Connect(obj.get_output_port(), rec.GetInputPort("object_state"))
     d = b.Build()
@@ -920,3 +937,122 @@ def test_rest_model_save_load_and_port(models, tmp_path):
     assert rec.GetOutputPort("behaviour").Eval(ctx)[0] == -1
     rest = rec.GetOutputPort("rest_confidence").Eval(ctx)[0]
     assert rest > rec.GetOutputPort("confidence").Eval(ctx).max()
+
+
+def test_sticky_rest_object_model_known_values():
+    from lfd_drake.learning.pahmm import WindowScorer, sticky_rest_object_model
+
+    places = np.array([0.1, 0.3, 0.5, 0.1])
+    sp, tm, log_b = sticky_rest_object_model(places, emission_floor=0.05)
+    np.testing.assert_array_equal(tm[0], np.eye(4))
+    hit, miss = 0.95 + 0.0125, 0.0125
+
+    def window_ll(symbols):
+        sc = WindowScorer(sp, tm, window=10)
+        for s in symbols:
+            ll, n, _ = sc.step(log_b[s])
+        return float(ll[0]), n
+
+    # Three detections of symbol 2: a mixture over resting places of i.i.d. frames.
+    ll, n = window_ll([2, 2, 2])
+    expected = np.log(0.5 * hit ** 3 + (0.1 + 0.3 + 0.1) * miss ** 3)
+    assert n == 3 and ll == pytest.approx(expected, rel=1e-12)
+    # A bag that moves is not at rest: each frame after the move is a detector error.
+    moved, _ = window_ll([1, 1, 2])
+    expected = np.log(0.3 * hit ** 2 * miss + 0.5 * miss ** 2 * hit + 0.2 * miss ** 3)
+    assert moved == pytest.approx(expected, rel=1e-12) and moved < ll
+    with pytest.raises(ValueError):
+        sticky_rest_object_model([0.5, 0.6])
+
+
+def test_sticky_rest_matches_a_behaviour_start_where_the_histogram_loses(models):
+    # At rest with the bag at the partner, give's object model (its first state holds the
+    # bag at the partner) explains the window; the sticky rest model does at least as well
+    # per frame (a detection hit, log 0.9625, once the place is known), while the
+    # one-state histogram scores every frame with that place's share of the resting frames.
+    pa = models["pahmm"]
+    g = pa.names.index("give")
+    per_frame = {}
+    for kind in ("sticky", "histogram"):
+        ws = pa.with_settings(rest_object=kind).window_scores(np.full((40, 16), np.nan),
+                                                              np.full(40, 2))
+        per_frame[kind] = ws["ll_rest_obj"][-1] / ws["n_obj"][-1]
+        give = ws["ll_obj"][-1, g] / ws["n_obj"][-1]
+    assert per_frame["histogram"] == pytest.approx(np.log(pa.rest_obj_emission[2]))
+    assert per_frame["sticky"] == pytest.approx(np.log(0.9625), abs=1e-3)
+    assert per_frame["sticky"] >= give > per_frame["histogram"]
+
+
+def test_window_and_rest_scorer_tails_known_values():
+    from lfd_drake.learning.pahmm import RestScorer, WindowScorer
+
+    rng = np.random.default_rng(3)
+    sp = np.array([[1.0, 0.0, 0.0]])
+    tm = np.array([[[0.8, 0.2, 0.0], [0.0, 0.7, 0.3], [0.0, 0.0, 1.0]]])
+    lbs = [None if t == 6 else np.log(rng.uniform(0.05, 1.0, (1, 3))) for t in range(12)]
+    full = WindowScorer(sp, tm, window=100)  # cumulative: every frame since the onset
+    win = WindowScorer(sp, tm, window=8)
+    rest, rest_sum = RestScorer(window=8), []
+    cum = []
+    for t, lb in enumerate(lbs):
+        ll, n, _ = full.step(lb)
+        win.step(lb)
+        cum.append((float(ll[0]), n))
+        r = None if lb is None else float(lb[0, 0])
+        rest.step(r)
+        rest_sum.append(0.0 if r is None else r)
+        for k in (1, 3, 8):
+            tl, tn = win.tail(k)
+            lo, no = cum[t - k] if t >= k else (0.0, 0)
+            assert tl[0] == pytest.approx(cum[t][0] - lo, abs=1e-9)
+            assert tn == cum[t][1] - no
+            rl, rn = rest.tail(k)
+            assert rl == pytest.approx(sum(rest_sum[max(0, t - k + 1):t + 1]), abs=1e-12)
+            assert rn == sum(lbs[j] is not None for j in range(max(0, t - k + 1), t + 1))
+    with pytest.raises(ValueError):
+        win.tail(9)
+    with pytest.raises(ValueError):
+        WindowScorer(sp, tm, window=8, anchored=False).tail(3)
+
+
+def test_decide_two_stage_known_cases():
+    from lfd_drake.learning.pahmm import decide_two_stage, decide_with_rest
+
+    cand = np.ones(3, dtype=bool)
+    kw = {"candidates": cand, "min_observed": 1, "dim_hri": 1}
+    # The whole window still favours rest (the frames before the onset) ...
+    full = (np.array([-1.0, -1.2, -3.0]), 10, None, 0, -0.8, None)
+    assert decide_with_rest(*full[:4], 0.0, *full[4:], **kw)[0] == -1
+    # ... but the last frames are a behaviour: the window names which one.
+    tail = (np.array([-1.5, -1.0, -3.0]), 3, None, 0, -4.0, None)
+    m, conf, rest = decide_two_stage(full, tail, 0.0, **kw)
+    assert m == 0 and conf.sum() == pytest.approx(1.0) and rest < 0.2
+    # The last frames are rest: none, whatever the window says.
+    tail_rest = (np.array([-3.0, -3.0, -3.0]), 3, None, 0, -0.5, None)
+    full_b = (np.array([-0.5, -2.0, -3.0]), 10, None, 0, -4.0, None)
+    m, conf, rest = decide_two_stage(full_b, tail_rest, 0.0, **kw)
+    assert m == -1 and rest > conf.max()
+    # The tail abstains (dropouts): the one-stage decision on the window.
+    tail_none = (np.zeros(3), 0, None, 0, 0.0, None)
+    assert decide_two_stage(full_b, tail_none, 0.0, **kw)[0] == \
+        decide_with_rest(*full_b[:4], 0.0, *full_b[4:], **kw)[0] == 0
+
+
+def test_rest_window_setting(models):
+    pa = models["pahmm"]
+    assert pa.rest_window == pa.min_observed == 5  # the default: the fewest voting frames
+    assert models["hrihmm"].rest_window == 5 and models["hohmm"].rest_window == 5
+    with pytest.raises(ValueError, match="rest_window"):
+        pa.with_settings(rest_window=31)
+    with pytest.raises(ValueError, match="rest_window"):
+        pa.with_settings(anchored=False, rest_window=5)
+    assert pa.with_settings(anchored=False, rest_window=None).rest_window == 0
+    with pytest.raises(ValueError, match="rest_object"):
+        pa.with_settings(rest_object="uniform")
+    # One stage (0) and two stages differ only in the decision, not in the scores.
+    one = pa.with_settings(rest_window=0)
+    rng = np.random.default_rng(8)
+    X = rng.normal(0, 1, (20, 16)) * pa.feature_std + pa.feature_mean
+    a, b = one.window_scores(X, np.full(20, 1)), pa.window_scores(X, np.full(20, 1))
+    np.testing.assert_array_equal(a["ll_hri"], b["ll_hri"])
+    assert "tail" not in a and len(b["tail"]) == 20

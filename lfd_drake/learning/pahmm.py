@@ -501,6 +501,17 @@ class WindowScorer:
     def n_steps(self) -> int:
         return self._t
 
+    def tail(self, k: int) -> tuple[np.ndarray, int]:
+        """``(log-likelihood (M,), n_observed)`` of the last ``k <= F`` frames only: the sum
+        of their normalisers, i.e. ``log P(o_{t-k+1..t} | o_{1..t-k}, lambda)`` (anchored
+        scoring only; frames before the last :meth:`reset` count as nothing)."""
+        if not self.anchored:
+            raise ValueError("tail scores need anchored scoring")
+        if not 1 <= int(k) <= self.window:
+            raise ValueError(f"tail length must be in [1, {self.window}], got {k!r}")
+        idx = (self._t - 1 - np.arange(int(k))) % self.window
+        return self._ring[:, idx].sum(axis=1), int(self._ring_obs[idx].sum())
+
     def _max_product(self) -> np.ndarray:
         ld = self._logdelta
         if self._banded:
@@ -598,6 +609,13 @@ class RestScorer:
         self._obs[k] = log_b is not None
         self._t += 1
         return float(self._ring.sum()), int(self._obs.sum())
+
+    def tail(self, k: int) -> tuple[float, int]:
+        """``(log-likelihood, n_observed)`` of the last ``k <= F`` frames only."""
+        if not 1 <= int(k) <= self.window:
+            raise ValueError(f"tail length must be in [1, {self.window}], got {k!r}")
+        idx = (self._t - 1 - np.arange(int(k))) % self.window
+        return float(self._ring[idx].sum()), int(self._obs[idx].sum())
 
 
 _MOTION_IDX = np.array(MOTION_ANGLES)
@@ -730,7 +748,7 @@ class OnlineState:
     onset: MotionOnset | None = None
     recent: list = field(default_factory=list)
     rest_hri: RestScorer | None = None
-    rest_obj: RestScorer | None = None
+    rest_obj: RestScorer | WindowScorer | None = None
     settle: RestReturn | None = None
 
     def restart(self) -> None:
@@ -833,6 +851,40 @@ def decide_with_rest(ll_hri, n_hri, ll_obj, n_obj, gamma, ll_rest_hri, ll_rest_o
     return m, score[:-1], float(score[-1])
 
 
+def decide_two_stage(full, tail, gamma, *, candidates, **kw):
+    """Rest detected on the recent frames, the behaviour identified on the whole window.
+
+    ``full`` and ``tail`` are ``(ll_hri, n_hri, ll_obj, n_obj, ll_rest_hri, ll_rest_obj)``
+    as for :func:`decide_with_rest`: the window of ``F`` frames and its last ``F_r`` frames.
+
+    1. Detection: :func:`decide_with_rest` on ``tail``. If rest wins, the answer is *none*.
+    2. Identification: otherwise eq. (5) (:func:`decide`) over the behaviours on ``full``,
+       and the argmax is the answer (no ``none_threshold``: the rest test has been made).
+
+    Why two windows: eq. (5) averages the evidence over its window, which is what tells
+    two behaviours apart (a hand-over's direction shows only over a second or more), but
+    when the user starts to move the window still holds the rest frames before it, and
+    rest keeps winning for several frames after the evidence of every new frame has
+    flipped (measured: the per-frame rest log-density falls below the behaviour's at the
+    first moving frame, the window's rest posterior about 5 frames later); when the user
+    stops, the window holds the finished motion and a behaviour keeps winning. Whether the
+    user is acting is a question about the last few frames. If the tail's models all
+    abstain (fewer than ``min_observed`` observed frames), the one-stage decision on
+    ``full`` is returned instead.
+
+    Returns:
+        ``(behaviour or -1, confidence (M,), rest confidence of the deciding stage)``.
+    """
+    m1, conf1, rest1 = decide_with_rest(*tail[:4], gamma, *tail[4:], candidates=candidates,
+                                        **kw)
+    if m1 < 0:
+        if rest1 > 0.0 or np.any(conf1):  # rest won on the recent frames
+            return -1, conf1, rest1
+        return decide_with_rest(*full[:4], gamma, *full[4:], candidates=candidates, **kw)
+    m, conf = decide(*full[:4], gamma, candidates=candidates, **{**kw, "none_threshold": 0.0})
+    return m, conf, rest1
+
+
 @dataclass
 class Recognition:
     """One tick of a recogniser.
@@ -876,8 +928,42 @@ class Demonstration:
     labels: tuple[str, ...] = BEHAVIOURS
 
 
+#: Emission floor of the object-layer models (mixed with the uniform distribution).
+OBJECT_EMISSION_FLOOR = 0.05
+#: Rest models of the object layer (:class:`PaHMM`'s ``rest_object``).
+REST_OBJECT_MODELS = ("sticky", "histogram")
+
+
+def sticky_rest_object_model(places, emission_floor: float = OBJECT_EMISSION_FLOOR):
+    """The object layer's rest model: the bag stays where it lies while the user rests.
+
+    One state per object symbol (a resting place: with the user, with the partner, ...),
+    start distribution ``places`` (where the bag was seen at rest), identity transitions
+    (the bag does not move while nobody acts), and state ``k`` emitting symbol ``k`` with
+    the behaviours' floor (``(1 - floor) I + floor / K``): a detector flicker is an
+    emission error, not a move. The window likelihood is therefore a mixture over resting
+    places of per-frame independent detections, and a rest window in which the bag keeps
+    its place scores about as well as the first state of any behaviour that starts with
+    the bag there. That is what the object layer knows at rest: nothing about whether the
+    user is about to act. The one-state histogram model (``rest_object="histogram"``)
+    instead scores each frame with the share of that place among all resting places, so
+    it loses to such a behaviour by ``log(1 / share)`` per frame.
+
+    Returns:
+        ``(startprob (1, K), transmat (1, K, K), log_emission (K, 1, K))`` -- the last
+        indexed by symbol: ``log_emission[s]`` is the ``(1, K)`` row the window scorer
+        takes for an observed ``s``.
+    """
+    pi = np.asarray(places, dtype=float).reshape(-1)
+    if pi.ndim != 1 or len(pi) < 1 or np.any(pi < 0) or not np.isclose(pi.sum(), 1.0):
+        raise ValueError(f"places must be a probability vector, got {places!r}")
+    K = len(pi)
+    B = (1.0 - emission_floor) * np.eye(K) + emission_floor / K
+    return pi[None], np.eye(K)[None], np.log(B).T[:, None, :].copy()
+
+
 def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
-                               emission_floor: float = 0.05, n_iter: int = 50,
+                               emission_floor: float = OBJECT_EMISSION_FLOOR, n_iter: int = 50,
                                random_state: int = 0, duration_prior: float = 0.0):
     """Left-right categorical HMM of one symbol sequence (hmmlearn ``CategoricalHMM``).
 
@@ -943,7 +1029,8 @@ def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
 
 
 def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 0.05,
-                   observe_none: bool = False, emission_floor: float = 0.05, groups=None):
+                   observe_none: bool = False, emission_floor: float = OBJECT_EMISSION_FLOOR,
+                   groups=None):
     """The rest (null) hypothesis from the demonstration's frames where the user is at rest.
 
     Rest is one stationary pose (arms down, angular velocities ~0), so each layer's rest
@@ -1132,9 +1219,10 @@ class _HMMBank:
         """A copy with some of the keyword settings (``_SETTINGS``) replaced.
 
         PaHMM: ``gamma``, ``window``, ``min_observed``, ``none_threshold``, ``anchored``,
-        ``observe_none``, ``use_rest``, ``reset_at_rest``, ``rest_tol``;
-        SingleLayerHMM: ``window``, ``label``, ``min_observed``, ``none_threshold``,
-        ``anchored``, ``object_input``, ``observe_none``, ``use_rest``.
+        ``observe_none``, ``use_rest``, ``reset_at_rest``, ``rest_tol``, ``rest_object``,
+        ``rest_window``; SingleLayerHMM: ``window``, ``label``, ``min_observed``,
+        ``none_threshold``, ``anchored``, ``object_input``, ``observe_none``, ``use_rest``,
+        ``rest_window``.
         """
         args = {s: getattr(self, s) for s in self._SETTINGS}
         args.update({a: getattr(self, a) for a in self._OPTIONAL_ARRAYS})
@@ -1217,6 +1305,18 @@ class _HMMBank:
 
     def _rest_scorer(self) -> RestScorer:
         return RestScorer(self.window)
+
+    def _init_rest_window(self, rest_window: int | None) -> None:
+        """``rest_window`` (``F_r``, see :func:`decide_two_stage`): ``None`` gives
+        ``min_observed`` frames -- the fewest a model votes on -- with anchored scoring and
+        0 (one window) without; 0 is the one-stage decision of :func:`decide_with_rest`."""
+        if rest_window is None:
+            rest_window = min(self.min_observed, self.window) if self.anchored else 0
+        self.rest_window = int(rest_window)
+        if not 0 <= self.rest_window <= self.window or (self.rest_window and
+                                                         not self.anchored):
+            raise ValueError(f"rest_window must be in [0, window={self.window}] (0: one "
+                             f"window) and needs anchored scoring, got {rest_window!r}")
 
     def rest_log_b(self, x) -> np.ndarray | None:
         """``(1, 1)`` log-density of one raw observation under the rest model (``None``
@@ -1309,7 +1409,8 @@ class PaHMM(_HMMBank):
                  none_threshold: float = 0.5, anchored: bool = True,
                  observe_none: bool = False, use_rest: bool = True, rest_mean=None,
                  rest_variance=None, rest_obj_emission=None, reset_at_rest: bool = True,
-                 rest_tol: float = 0.25):
+                 rest_tol: float = 0.25, rest_object: str = "sticky",
+                 rest_window: int | None = None):
         self.names = tuple(names)
         self.reset_at_rest = bool(reset_at_rest)
         self.rest_tol = float(rest_tol)
@@ -1325,8 +1426,17 @@ class PaHMM(_HMMBank):
         if self.rest_obj_emission is not None and \
                 self.rest_obj_emission.shape != (N_OBJECT_STATES,):
             raise ValueError(f"rest_obj_emission must have shape ({N_OBJECT_STATES},)")
-        self._rest_obj_log_b = None if self.rest_obj_emission is None else \
-            np.log(self.rest_obj_emission).reshape(-1, 1, 1)
+        if rest_object not in REST_OBJECT_MODELS:
+            raise ValueError(f"rest_object must be one of {REST_OBJECT_MODELS}, got "
+                             f"{rest_object!r}")
+        self.rest_object = str(rest_object)
+        self._rest_obj_log_b = None
+        if self.rest_obj_emission is not None:
+            if self.rest_object == "sticky":
+                self._rest_sticky = sticky_rest_object_model(self.rest_obj_emission)
+                self._rest_obj_log_b = self._rest_sticky[2]
+            else:
+                self._rest_obj_log_b = np.log(self.rest_obj_emission).reshape(-1, 1, 1)
         M, N, _ = self.means.shape
         if len(self.names) != M:
             raise ValueError(f"{len(self.names)} names for {M} behaviours")
@@ -1345,6 +1455,7 @@ class PaHMM(_HMMBank):
         self.gamma = float(gamma)
         self.min_observed = int(min_observed)
         self.none_threshold = float(none_threshold)
+        self._init_rest_window(rest_window)
         P = self.obj_startprobs.shape[1]
         self._obj_window_start = np.full((M, P), 1.0 / P)
         self._log_obj_emis = np.log(self.obj_emissions)
@@ -1484,8 +1595,10 @@ class PaHMM(_HMMBank):
         if self.has_rest:
             settle = RestReturn(self.rest_angles, self.rest_tol) if (
                 onset is not None and self.reset_at_rest) else None
+            rest_obj = self._rest_scorer() if self.rest_object == "histogram" else \
+                WindowScorer(*self._rest_sticky[:2], self.window, anchored=self.anchored)
             return OnlineState(sc[0], sc[1], onset, rest_hri=self._rest_scorer(),
-                               rest_obj=self._rest_scorer(), settle=settle)
+                               rest_obj=rest_obj, settle=settle)
         return OnlineState(sc[0], sc[1], onset)
 
     @property
@@ -1509,8 +1622,9 @@ class PaHMM(_HMMBank):
         return self._log_obj_emis[:, :, s]
 
     def rest_object_log_b(self, symbol: int) -> np.ndarray | None:
-        """``(1, 1)`` log-probability of an object symbol under the rest model (``None`` when
-        unobserved, as :meth:`object_log_b`, or without a rest model)."""
+        """Log-probabilities of an object symbol under the rest model's states -- ``(1, K)``
+        for the sticky model, ``(1, 1)`` for the histogram -- or ``None`` when unobserved
+        (as :meth:`object_log_b`) or without a rest model."""
         if self.rest_obj_emission is None or self.object_log_b(symbol) is None:
             return None
         return self._rest_obj_log_b[int(symbol)]
@@ -1539,7 +1653,10 @@ class PaHMM(_HMMBank):
         self.last_ll = (ll_h, n_h, ll_o, n_o)
         kw = {"candidates": self.cooperative, "min_observed": self.min_observed,
               "none_threshold": self.none_threshold, "dim_hri": self.means.shape[2]}
-        if r_h is not None:
+        if r_h is not None and self.rest_window:
+            m, conf, rest = decide_two_stage((ll_h, n_h, ll_o, n_o, r_h, r_o), self._tails(st),
+                                             self.gamma, **kw)
+        elif r_h is not None:
             m, conf, rest = decide_with_rest(ll_h, n_h, ll_o, n_o, self.gamma, r_h, r_o, **kw)
         else:
             (m, conf), rest = decide(ll_h, n_h, ll_o, n_o, self.gamma, **kw), float("nan")
@@ -1558,7 +1675,15 @@ class PaHMM(_HMMBank):
         if st.rest_hri is not None:
             r_h = st.rest_hri.step(self.rest_log_b(x))[0]
             r_o = st.rest_obj.step(self.rest_object_log_b(symbol))[0]
+            r_o = float(np.asarray(r_o).reshape(-1)[0])
         return ll_h, n_h, states, ll_o, n_o, r_h, r_o
+
+    def _tails(self, st: OnlineState) -> tuple:
+        """The scores of the last ``rest_window`` frames (:func:`decide_two_stage`)."""
+        k = self.rest_window
+        (th, nh), (to, no) = st.hri.tail(k), st.obj.tail(k)
+        r_o = float(np.asarray(st.rest_obj.tail(k)[0]).reshape(-1)[0])
+        return th, nh, to, no, st.rest_hri.tail(k)[0], r_o
 
     def window_scores(self, features, object_symbols) -> dict:
         """:meth:`reset`, then the per-tick window log-likelihoods over a recorded clip.
@@ -1567,26 +1692,37 @@ class PaHMM(_HMMBank):
             dict with ``ll_hri (T, M)``, ``n_hri (T,)``, ``ll_obj (T, M)``, ``n_obj (T,)`` and
             ``state (T, M)`` -- enough to apply :func:`decide` for any ``gamma`` offline --
             and, with a rest model, ``ll_rest_hri (T,)`` and ``ll_rest_obj (T,)`` (for
-            :func:`decide_with_rest`).
+            :func:`decide_with_rest`); with a rest model and ``rest_window`` also ``tail``,
+            a list of the ``T`` ticks' tail scores (the ``tail`` of
+            :func:`decide_two_stage`).
         """
         X = np.asarray(features, dtype=float)
         o = np.asarray(object_symbols, dtype=int)
         self.reset()
         keys = ("ll_hri", "n_hri", "state", "ll_obj", "n_obj", "ll_rest_hri", "ll_rest_obj")
-        out = {k: [] for k in keys}
+        out = {k: [] for k in (*keys, "tail")}
+        rest = self._online.rest_hri is not None
         for x, s in zip(X, o, strict=True):
             for key, v in zip(keys, self._absorb(self._online, x, s), strict=True):
                 out[key].append(v)
-        if self._online.rest_hri is None:
+            if rest and self.rest_window:
+                out["tail"].append(self._tails(self._online))
+        if not rest:
             del out["ll_rest_hri"], out["ll_rest_obj"]
-        return {k: np.array(v) for k, v in out.items()}
+        if not out["tail"]:
+            del out["tail"]
+        res = {k: np.array(v) for k, v in out.items() if k != "tail"}
+        if "tail" in out:
+            res["tail"] = out["tail"]
+        return res
 
     # with_settings / save / load: _HMMBank, driven by these constructor arguments.
     _ARRAYS = ("startprobs", "transmats", "means", "variances", "feature_mean", "feature_std",
                "obj_startprobs", "obj_transmats", "obj_emissions", "theta", "k", "c",
                "cooperative")
     _SETTINGS = ("gamma", "window", "min_observed", "none_threshold", "anchored",
-                 "observe_none", "use_rest", "reset_at_rest", "rest_tol")
+                 "observe_none", "use_rest", "reset_at_rest", "rest_tol",
+                 "rest_object", "rest_window")
     _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance", "rest_obj_emission")
 
 
@@ -1622,7 +1758,7 @@ class SingleLayerHMM(_HMMBank):
                  none_threshold: float = 0.5, label: str = "hmm", anchored: bool = True,
                  object_input: str = "none", observe_none: bool = False,
                  use_rest: bool = True, rest_mean=None, rest_variance=None,
-                 rest_weights=None):
+                 rest_weights=None, rest_window: int | None = None):
         if object_input not in OBJECT_INPUTS:
             raise ValueError(f"object_input must be one of {OBJECT_INPUTS}, got "
                              f"{object_input!r}")
@@ -1637,6 +1773,7 @@ class SingleLayerHMM(_HMMBank):
         self.min_observed = int(min_observed)
         self.none_threshold = float(none_threshold)
         self.label = str(label)
+        self._init_rest_window(rest_window)
         self.reset()
 
     @classmethod
@@ -1646,7 +1783,7 @@ class SingleLayerHMM(_HMMBank):
                    window=pahmm.window, min_observed=pahmm.min_observed,
                    none_threshold=pahmm.none_threshold, label=label, anchored=pahmm.anchored,
                    use_rest=pahmm.use_rest, rest_mean=pahmm.rest_mean,
-                   rest_variance=pahmm.rest_variance)
+                   rest_variance=pahmm.rest_variance, rest_window=pahmm.rest_window)
 
     @classmethod
     def fit(cls, names: Sequence[str], segments: Sequence[np.ndarray], cooperative,
@@ -1713,11 +1850,19 @@ class SingleLayerHMM(_HMMBank):
         rest = None if self._rest is None else self._rest.step(self.rest_log_b(x))[0]
         return ll, n, states, rest
 
+    def _tail(self) -> tuple:
+        """The last ``rest_window`` frames' scores, as :func:`decide_two_stage`'s ``tail``."""
+        tl, tn = self._scorer.tail(self.rest_window)
+        return tl, tn, None, 0, self._rest.tail(self.rest_window)[0], None
+
     def step(self, features) -> Recognition:
         ll, n, states, r = self._absorb(features)
         kw = {"candidates": self.cooperative, "min_observed": self.min_observed,
               "none_threshold": self.none_threshold, "dim_hri": self.n_features}
-        if r is not None:
+        if r is not None and self.rest_window:
+            m, conf, rest = decide_two_stage((ll, n, None, 0, r, None), self._tail(), 0.0,
+                                             **kw)
+        elif r is not None:
             m, conf, rest = decide_with_rest(ll, n, None, 0, 0.0, r, None, **kw)
         else:
             (m, conf), rest = decide(ll, n, None, 0, 0.0, **kw), float("nan")
@@ -1725,15 +1870,23 @@ class SingleLayerHMM(_HMMBank):
 
     def window_scores(self, features) -> dict:
         """:meth:`reset`, then ``ll (T, M)``, ``n (T,)`` and ``state (T, M)`` over a clip
-        (and ``ll_rest (T,)`` with a rest model)."""
+        (and ``ll_rest (T,)`` with a rest model, and with ``rest_window`` also ``tail``,
+        the list of the ticks' tail scores for :func:`decide_two_stage`)."""
         self.reset()
-        out = {"ll": [], "n": [], "state": [], "ll_rest": []}
+        keys = ("ll", "n", "state", "ll_rest")
+        out = {k: [] for k in keys}
+        tails = []
         for x in np.asarray(features, dtype=float):
-            for key, v in zip(out, self._absorb(x), strict=True):
+            for key, v in zip(keys, self._absorb(x), strict=True):
                 out[key].append(v)
+            if self._rest is not None and self.rest_window:
+                tails.append(self._tail())
         if self._rest is None:
             del out["ll_rest"]
-        return {k: np.array(v) for k, v in out.items()}
+        res = {k: np.array(v) for k, v in out.items()}
+        if tails:
+            res["tail"] = tails
+        return res
 
     @property
     def n_features(self) -> int:
@@ -1743,7 +1896,7 @@ class SingleLayerHMM(_HMMBank):
     _ARRAYS = ("startprobs", "transmats", "means", "variances", "feature_mean", "feature_std",
                "cooperative")
     _SETTINGS = ("window", "label", "min_observed", "none_threshold", "anchored",
-                 "object_input", "observe_none", "use_rest")
+                 "object_input", "observe_none", "use_rest", "rest_window")
     _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance", "rest_weights")
 
 
