@@ -372,6 +372,16 @@ def test_motion_onset():
     flags = [on.step(np.zeros(8)) for _ in range(40)]
     ramp = [on.step(np.full(8, 0.03 * k)) for k in range(30)]
     assert not any(flags) and sum(ramp) == 1
+    # With the rest pose: a pause with the arm held out is not a rest, so moving on from it
+    # is no onset; the same motion from the rest pose is one.
+    rest = np.zeros(8)
+    for start, expected in ((np.full(8, 0.5), 0), (rest, 1)):
+        on = MotionOnset(rest_angles=rest, rest_tol=0.25)
+        flags = [on.step(start) for _ in range(40)]
+        ramp = [on.step(start + 0.03 * k) for k in range(30)]
+        assert not any(flags) and sum(ramp) == expected
+    with pytest.raises(ValueError):
+        MotionOnset(rest_angles=np.zeros(3))
 
 
 # ------------------------------------------------------------------ systems

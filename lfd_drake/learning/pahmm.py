@@ -646,10 +646,25 @@ class MotionOnset(_HeldMotionAngles):
     :func:`cooperative_flags`); an onset is the first moving frame after at least
     ``min_rest`` frames without motion. NaN frames repeat the last good angles. Constant
     memory (``2 lag`` frames).
+
+    With ``rest_angles`` a still frame counts only when the pose is also at rest (the
+    mean of the last ``lag`` frames within ``rest_tol`` of ``rest_angles``, the
+    segmentation's test): a user who holds the arm out while the partner reaches for the
+    bag has paused inside a behaviour, and restarting the scorers there would throw away
+    the behaviour's beginning (without the pose test this happened in 8 of 15 gives at
+    seed 0, where the restarted object window then held only *between*).
     """
 
-    def __init__(self, alpha: float = 0.015, lag: int = 10, min_rest: int = 15):
+    def __init__(self, alpha: float = 0.015, lag: int = 10, min_rest: int = 15,
+                 rest_angles=None, rest_tol: float = 0.25):
         self.alpha, self.lag, self.min_rest = float(alpha), int(lag), int(min_rest)
+        self.rest = None
+        if rest_angles is not None:
+            r = np.asarray(rest_angles, dtype=float)
+            if r.shape != (N_ANGLES,) or not np.all(np.isfinite(r)):
+                raise ValueError(f"rest_angles must be {N_ANGLES} finite angles, got {r!r}")
+            self.rest = r[_MOTION_IDX]
+        self.rest_tol = float(rest_tol)
         self.reset()
 
     def reset(self) -> None:
@@ -667,11 +682,13 @@ class MotionOnset(_HeldMotionAngles):
         self._n += 1
         if self._n < 2 * self.lag:
             return False
-        speed = np.linalg.norm(self._buf[self.lag:].mean(0) - self._buf[:self.lag].mean(0)) \
-            / self.lag
+        recent = self._buf[self.lag:].mean(0)
+        speed = np.linalg.norm(recent - self._buf[:self.lag].mean(0)) / self.lag
         moving = speed > self.alpha
         onset = moving and self._rest >= self.min_rest
-        self._rest = 0 if moving else self._rest + 1
+        still = not moving and (self.rest is None or
+                                np.linalg.norm(recent - self.rest) <= self.rest_tol)
+        self._rest = self._rest + 1 if still else 0
         return bool(onset)
 
 
@@ -1591,7 +1608,10 @@ class PaHMM(_HMMBank):
                                anchored=False),
                   WindowScorer(self._obj_window_start, self.obj_transmats, self.window,
                                anchored=False))
-        onset = MotionOnset() if (restart_on_onset and self.anchored) else None
+        onset = None
+        if restart_on_onset and self.anchored:
+            onset = MotionOnset(rest_angles=self.rest_angles, rest_tol=self.rest_tol) \
+                if self.has_rest else MotionOnset()
         if self.has_rest:
             settle = RestReturn(self.rest_angles, self.rest_tol) if (
                 onset is not None and self.reset_at_rest) else None
