@@ -24,8 +24,8 @@ top to bottom:
   HMM) learned from the same segments, plus ``hohmm_distances`` (joints and the continuous
   object-to-torso distances in one Gaussian HMM) as an informative extra. Every model also
   learns a rest hypothesis from the demonstration's frames where the user is at rest;
-  *none* is "rest wins" (``Config.rest_model``; see
-  :func:`~lfd_drake.learning.pahmm.decide`).
+  *none* is "rest wins" on the last ``Config.rest_window`` frames (``Config.rest_model``;
+  see :func:`~lfd_drake.learning.pahmm.decide_two_stage`).
 * **metric** (``evaluate``, Sec. IV.E): per-tick predictions over every individual
   cooperative behaviour of 5 participants x 3 locations, on the ticks where the user has
   left the rest pose (:func:`user_moving`), as confusion matrices (row = predicted, column =

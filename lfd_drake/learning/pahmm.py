@@ -1072,9 +1072,9 @@ def fit_rest_model(z_rest, symbols=None, tied_variance=None, min_covar: float = 
       is then ``(K, D)`` and the weights are returned as a fourth value.
     * Object layer: the histogram of the object symbols seen at rest (missed detections
       left out unless ``observe_none``, as for the behaviours), one pseudo-count per symbol,
-      mixed with the uniform distribution like :func:`fit_left_right_categorical`. At rest
-      the bag is wherever the last behaviour left it, so this layer is nearly
-      uninformative, as it should be.
+      mixed with the uniform distribution like :func:`fit_left_right_categorical`: where
+      the bag lies while the user rests. :class:`PaHMM` uses it as the start distribution
+      of :func:`sticky_rest_object_model` (default) or as a one-state emission.
 
     Returns:
         ``(mean (D,), variance (D,), object emission (N_OBJECT_STATES,) or None)``, or with
@@ -1396,11 +1396,18 @@ class PaHMM(_HMMBank):
     * rest hypothesis (``rest_mean``, ``rest_variance``, ``rest_obj_emission``; used unless
       ``use_rest=False``): "the user is at rest", learned in both layers from the
       demonstration's frames where the user is at rest by :func:`away_from_rest`
-      (:func:`fit_rest_model`: one Gaussian state with the behaviours' tied variance, one
-      categorical state). The paper's recogniser has no such model; a robot in the loop
-      needs to know that the user is doing nothing, and with rest modelled the decision
-      layer names the behaviour that beats rest instead of applying a fixed confidence
-      bar (see :func:`decide`). *None* is then "rest wins" (or no frames to judge).
+      (:func:`fit_rest_model`: one Gaussian state with the behaviours' tied variance; in
+      the object layer, with ``rest_object="sticky"`` (default), the bag staying where it
+      lies, :func:`sticky_rest_object_model`, whose start distribution is
+      ``rest_obj_emission``, the resting places' shares; with ``"histogram"`` one state
+      emitting those shares). The paper's recogniser has no such model; a robot in the
+      loop needs to know that the user is doing nothing, and with rest modelled the
+      decision layer names the behaviour that beats rest instead of applying a fixed
+      confidence bar (see :func:`decide`). *None* is then "rest wins" (or no frames to
+      judge). With ``rest_window = F_r > 0`` (default: ``min_observed`` frames) rest is
+      judged on the last ``F_r`` frames and the behaviour on the whole window
+      (:func:`decide_two_stage`); ``rest_window=0`` is the one-stage
+      :func:`decide_with_rest`.
     * *no object* (symbol 0): with ``observe_none=False`` (default) it is treated as a
       missing object observation, in training (left out of the segment's sequence) and
       online (the object filter is propagated without an observation). The bag is present

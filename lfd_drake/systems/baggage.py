@@ -725,8 +725,9 @@ class PaHMMRecognizer(LeafSystem):
     that state for the robot: ``response_theta`` (partner arm angles, 8), ``response_k``
     (partner-minus-user wrist translation in the user's torso frame, 3) and ``response_c``
     (cooperative fraction in [0, 1]); NaN while none; ``rest_confidence``: the confidence of
-    the model's rest hypothesis ("user at rest", see
-    :func:`~lfd_drake.learning.pahmm.decide`; NaN for a model without one).
+    the model's rest hypothesis ("user at rest" -- on the last ``rest_window`` frames with
+    the two-stage decision, :func:`~lfd_drake.learning.pahmm.decide_two_stage`; NaN for a
+    model without one).
 
     .. pydrake_system::
 
