@@ -7,8 +7,10 @@ HRI states, P = 4 object states, F = 30). Input: 16-D features and object states
 random walk around the demonstration's feature statistics. Compared per tick:
 
 * ``PaHMM.step`` (anchored scoring: one forward/Viterbi step per model bank, the window
-  score from a ring buffer; the one-state rest model of both layers; decision layer;
-  response lookup), and the same without the rest model (``use_rest=False``);
+  score from a ring buffer; the rest model -- one Gaussian state, and the sticky object
+  model with one state per object symbol; the two-stage decision, rest on the last
+  ``rest_window`` frames; response lookup), the one-stage decision (``rest_window=0``) and
+  the same without the rest model (``use_rest=False``);
 * the sliding-window variant (``anchored=False``: F staggered filters advanced together);
 * hmmlearn: for each behaviour, ``GaussianHMM.score`` of the last F feature frames and
   ``CategoricalHMM.score`` of the last F object states (what eq. (5) needs each tick
@@ -58,6 +60,8 @@ def main(argv=None) -> int:
         O = rng.integers(0, 4, T)
         rows = []
         for label, model in (("PaHMM.step, anchored (default)", pa),
+                             ("PaHMM.step, anchored, one-stage decision",
+                              pa.with_settings(rest_window=0)),
                              ("PaHMM.step, sliding window", pa.with_settings(anchored=False)),
                              ("PaHMM.step, anchored, no rest model",
                               pa.with_settings(use_rest=False))):

@@ -1056,7 +1056,9 @@ def test_rest_window_setting(models):
         pa.with_settings(rest_window=31)
     with pytest.raises(ValueError, match="rest_window"):
         pa.with_settings(anchored=False, rest_window=5)
-    assert pa.with_settings(anchored=False, rest_window=None).rest_window == 0
+    assert pa.with_settings(anchored=False).rest_window == 0  # the default follows
+    assert pa.with_settings(anchored=False).with_settings(anchored=True).rest_window == 5
+    assert pa.with_settings(rest_window=10).with_settings(window=60).rest_window == 10
     with pytest.raises(ValueError, match="rest_object"):
         pa.with_settings(rest_object="uniform")
     # One stage (0) and two stages differ only in the decision, not in the scores.

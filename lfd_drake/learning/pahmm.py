@@ -1243,6 +1243,8 @@ class _HMMBank:
         """
         args = {s: getattr(self, s) for s in self._SETTINGS}
         args.update({a: getattr(self, a) for a in self._OPTIONAL_ARRAYS})
+        if "rest_window" in args and self._rest_window_arg is None:
+            args["rest_window"] = None  # the default follows min_observed and anchored
         args.update(kw)
         return type(self)(self.names, *(getattr(self, a) for a in self._ARRAYS), **args)
 
@@ -1327,6 +1329,7 @@ class _HMMBank:
         """``rest_window`` (``F_r``, see :func:`decide_two_stage`): ``None`` gives
         ``min_observed`` frames -- the fewest a model votes on -- with anchored scoring and
         0 (one window) without; 0 is the one-stage decision of :func:`decide_with_rest`."""
+        self._rest_window_arg = rest_window
         if rest_window is None:
             rest_window = min(self.min_observed, self.window) if self.anchored else 0
         self.rest_window = int(rest_window)
