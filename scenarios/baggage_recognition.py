@@ -109,6 +109,12 @@ class Config:
         noise_scale: Tracker noise multiplier of the main experiment.
         participant_seed: Seed of the participants' styles (speed, amplitude, ...).
         gamma_sweep, window_sweep, noise_sweep: Sweep values.
+        occlusion_sweep: Occlusion radii (m) of the tracker's error model
+            (:class:`~lfd_drake.systems.baggage.TrackerErrors`; 0.28 is the live one) at
+            which the recorded true skeletons are re-tracked offline and scored at each
+            window of ``occlusion_windows`` (the paper's argument for the parallel
+            structure is robustness to occluded joints, which the live tracker, with the
+            camera on Baxter's head and the bag below the hand, rarely produces).
         object_duration_prior: Strength (pseudo-visits of the mean dwell) of the
             Dirichlet duration prior on the object HMMs' transitions
             (:func:`~lfd_drake.learning.pahmm.fit_left_right_categorical`; 0: maximum
@@ -139,11 +145,14 @@ class Config:
     gamma_sweep: tuple[float, ...] = (0.0, 0.1, 0.2, 0.4, 0.7, 1.0, 1.5, 2.0)
     window_sweep: tuple[int, ...] = (10, 20, 30, 45, 60, 90)
     noise_sweep: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 3.0)
+    occlusion_sweep: tuple[float, ...] = (0.28, 0.4, 0.5, 0.6, 0.8)
+    occlusion_windows: tuple[int, ...] = (30, 60)
     calibration_trials: int = 15  # one pass of 5 heights x 3 locations, other styles
 
     @classmethod
     def quick(cls) -> Config:
-        return cls(window_sweep=(15, 30, 60), noise_sweep=(1.0, 3.0), calibration_trials=2)
+        return cls(window_sweep=(15, 30, 60), noise_sweep=(1.0, 3.0), calibration_trials=2,
+                   occlusion_sweep=(0.28, 0.8), occlusion_windows=(30,))
 
     def __post_init__(self):
         if self.n_states < 2 or self.n_object_states < 1:
@@ -569,12 +578,18 @@ def _at_gamma(counts: dict, gamma: float) -> dict:
     return {m: counts[m][gamma] if m == "pahmm" else counts[m] for m in MODELS}
 
 
-def _offline_features(true_skel, bag_p, errors_scale, seed):
+def _offline_features(true_skel, bag_p, errors_scale, seed, occlusion_radius_m=None,
+                      stats=None):
     """Re-track recorded true points with another noise level (numpy, same error model).
 
     The recorded points trail the true pose by ``TRUE_LOG_LAG`` ticks, the live features by
     ``FEATURE_LATENCY``: the re-tracked rows are delayed by the difference (leading rows
     unobserved), so that row ``k`` lines up with the live features and the clips.
+    ``occlusion_radius_m`` replaces the tracker's occlusion radius (the sphere around the
+    bag that hides an elbow or wrist behind it); ``stats`` (a dict), if given, receives
+    the re-tracking's ``occluded_joint_frames`` and ``frames``. Every call with the same
+    ``seed`` draws the same random numbers, so the levels of a sweep differ only in the
+    swept setting.
     """
     from lfd_drake.learning.pahmm import (
         UserFeatureExtractor,
@@ -585,8 +600,10 @@ def _offline_features(true_skel, bag_p, errors_scale, seed):
     from lfd_drake.learning.random import make_rng
     from lfd_drake.systems.baggage import SkeletonNoise, TrackerErrors
 
-    noise = SkeletonNoise(make_rng(seed, 23), CAMERA_P_W, TrackerErrors(
-        noise_scale=errors_scale))
+    errors = TrackerErrors(noise_scale=errors_scale)
+    if occlusion_radius_m is not None:
+        errors = replace(errors, occlusion_radius_m=float(occlusion_radius_m))
+    noise = SkeletonNoise(make_rng(seed, 23), CAMERA_P_W, errors)
     ex = UserFeatureExtractor()
     feats, obj, dist = [], [], []
     for t in range(len(true_skel)):
@@ -599,6 +616,8 @@ def _offline_features(true_skel, bag_p, errors_scale, seed):
         else:
             obj.append(-1)
             dist.append((np.nan, np.nan))
+    if stats is not None:
+        stats.update(occluded_joint_frames=int(noise.n_occluded), frames=len(true_skel))
     d = FEATURE_LATENCY - TRUE_LOG_LAG
     feats, obj, dist = np.array(feats), np.array(obj, dtype=int), np.array(dist, dtype=float)
     if d > 0:
@@ -646,6 +665,18 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         f2, o2, d2 = _offline_features(true_skel, bag_p, lvl, seed)
         res = _score_clips(models, clips, f2, o2, d2, [config.gamma], config.window, moving)
         noise[lvl] = _at_gamma(res, config.gamma)
+    # Occlusion sweep: the same, at the main noise level, with a larger occluding sphere
+    # around the bag (more elbow and wrist frames hidden behind it), at each window of
+    # occlusion_windows.
+    occlusion = {}
+    for r in config.occlusion_sweep:
+        stats: dict = {}
+        f2, o2, d2 = _offline_features(true_skel, bag_p, config.noise_scale, seed, r, stats)
+        occlusion[str(r)] = {
+            "occluded_joint_frames": stats["occluded_joint_frames"],
+            **{str(w): _at_gamma(_score_clips(models, clips, f2, o2, d2, [config.gamma], w,
+                                              moving), config.gamma)
+               for w in config.occlusion_windows}}
     # Per-tick cost of the recogniser (pure step, M behaviours, N states, window F).
     pa = models["pahmm"]
     pa.reset()
@@ -665,6 +696,7 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
                                for w in windows},
         "window_sweep": {str(w): _at_gamma(by_window[w], config.gamma) for w in windows},
         "noise_sweep": {str(k): v for k, v in noise.items()},
+        "occlusion_sweep": occlusion,
         "recognizer_step_us": step_us,
         "online_recognised": sorted({pa.names[b] for b in online if b >= 0}),
         "online_confusion": on_counts, "online_rest_ticks": n_rest,
@@ -802,7 +834,7 @@ def evaluate(config: Config, models, ctx):
     calib_out, cal = [], None
     if config.calibration_trials > 0:
         calib = replace(config, participant_seed=config.participant_seed + 101,
-                        noise_sweep=())
+                        noise_sweep=(), occlusion_sweep=())
         calib_out = ctx.run(run_trial, calib, config.calibration_trials, models=models,
                             desc=f"{NAME} calibration", seed_offset=100_003)
         calib_ok = [o.metrics for o in calib_out if o.ok]
@@ -888,6 +920,15 @@ def evaluate(config: Config, models, ctx):
     metrics["noise_sweep"] = {k: {m: _accuracy(np.sum([np.asarray(r["noise_sweep"][k][m])
                                                        for r in ok], axis=0))
                                   for m in MODELS} for k in nkeys}
+    okeys = list(ok[0]["occlusion_sweep"])
+    n_arm = 4 * sum(r["n_ticks"] for r in ok)
+    metrics["occlusion_sweep"] = {
+        k: {"occluded_arm_joint_share": sum(r["occlusion_sweep"][k]["occluded_joint_frames"]
+                                            for r in ok) / max(n_arm, 1),
+            **{str(w): {m: _accuracy(np.sum([np.asarray(r["occlusion_sweep"][k][str(w)][m])
+                                             for r in ok], axis=0)) for m in MODELS}
+               for w in config.occlusion_windows}}
+        for k in okeys}
     # Calibration trials (other participants, for gamma) are listed after the evaluation
     # trials; their trial ids restart at 0, so each row names its set.
     metrics["per_trial"] = [{"trial_id": o.trial_id, "seed": o.seed, "ok": o.ok,
@@ -999,6 +1040,19 @@ def _markdown(config: Config, metrics: dict) -> str:
               f"(M = 4, N = {config.n_states}, F = {config.window}).", "",
               "Sweeps (mean accuracy): gamma " + ", ".join(
                   f"{g}: {100 * v:.1f}%" for g, v in metrics["gamma_sweep"].items()) + ".", ""]
+    occ = metrics.get("occlusion_sweep") or {}
+    if occ:
+        lines += ["Occlusion sweep (offline re-tracking with a larger occluding sphere around "
+                  f"the bag, gamma = {config.gamma}; mean accuracy %, PaHMM / HOHMM / HRIHMM):",
+                  "", "| radius (m) | occluded arm-joint frames | "
+                  + " | ".join(f"F = {w}" for w in config.occlusion_windows) + " |",
+                  "|---|---|" + "---|" * len(config.occlusion_windows)]
+        for r, row in occ.items():
+            cells = [" / ".join(f"{100 * row[str(w)][m]:.1f}" for m in TABLE_MODELS)
+                     for w in config.occlusion_windows]
+            lines.append(f"| {r} | {100 * row['occluded_arm_joint_share']:.1f} % | "
+                         + " | ".join(cells) + " |")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -1059,6 +1113,23 @@ def _evaluate_figures(config: Config, metrics: dict, out_dir: Path) -> list[str]
         fig.savefig(out_dir / fname, dpi=90)
         plt.close(fig)
         files.append(fname)
+    occ = metrics.get("occlusion_sweep") or {}
+    if occ:  # accuracy against the share of occluded arm-joint frames, one panel per F
+        wins = config.occlusion_windows
+        fig, axes = plt.subplots(1, len(wins), figsize=(5 * len(wins), 4), squeeze=False)
+        xs = [100 * row["occluded_arm_joint_share"] for row in occ.values()]
+        for ax, w in zip(axes[0], wins, strict=True):
+            for m in MODELS:
+                ax.plot(xs, [100 * row[str(w)][m] for row in occ.values()], "o-",
+                        label=LABELS[m])
+            ax.set_xlabel("occluded arm-joint frames (%)")
+            ax.set_ylabel("mean accuracy (%)")
+            ax.set_title(f"F = {w}, gamma = {config.gamma}")
+        axes[0][0].legend()
+        fig.tight_layout()
+        fig.savefig(out_dir / "sweep_occlusion.png", dpi=90)
+        plt.close(fig)
+        files.append("sweep_occlusion.png")
     if "calibration" in metrics:  # the PaHMM's (F, gamma) grid on the calibration trials
         cal = metrics["calibration"]
         ws = list(cal["accuracy"])
