@@ -651,8 +651,9 @@ class MotionOnset(_HeldMotionAngles):
     mean of the last ``lag`` frames within ``rest_tol`` of ``rest_angles``, the
     segmentation's test): a user who holds the arm out while the partner reaches for the
     bag has paused inside a behaviour, and restarting the scorers there would throw away
-    the behaviour's beginning (without the pose test this happened in 8 of 15 gives at
-    seed 0, where the restarted object window then held only *between*).
+    the behaviour's beginning (without the pose test an onset fired more than 0.5 s into
+    the motion in 11 of 15 takes and 10 of 15 gives at seed 0, after it in none; the
+    restarted object window then held only *between*).
     """
 
     def __init__(self, alpha: float = 0.015, lag: int = 10, min_rest: int = 15,
