@@ -60,6 +60,10 @@ TABLE_MODELS = ("pahmm", "hohmm", "hrihmm")
 MODELS = (*TABLE_MODELS, "hohmm_distances")
 LABELS = {"pahmm": "PAHMM", "hohmm": "HOHMM", "hrihmm": "HRIHMM",
           "hohmm_distances": "HOHMM (distances)"}
+#: Rows of the occlusion sweep's table and figure (see :func:`occlusion_summary`).
+OCCLUSION_MODELS = ("pahmm", "pahmm_calibrated", "hohmm", "hrihmm", "hohmm_distances")
+OCCLUSION_LABELS = {**LABELS, "pahmm": "PAHMM (default gamma)",
+                    "pahmm_calibrated": "PAHMM (gamma calibrated)"}
 #: The single-layer Gaussian HMMs with object inputs.
 SINGLE_LAYER = ("hohmm", "hohmm_distances")
 #: Scorings besides the main one (see :func:`_score_clips`).
@@ -667,16 +671,17 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         noise[lvl] = _at_gamma(res, config.gamma)
     # Occlusion sweep: the same, at the main noise level, with a larger occluding sphere
     # around the bag (more elbow and wrist frames hidden behind it), at each window of
-    # occlusion_windows.
+    # occlusion_windows; the PaHMM at every gamma of the sweep (keyed "pahmm@gamma").
     occlusion = {}
     for r in config.occlusion_sweep:
         stats: dict = {}
         f2, o2, d2 = _offline_features(true_skel, bag_p, config.noise_scale, seed, r, stats)
-        occlusion[str(r)] = {
-            "occluded_joint_frames": stats["occluded_joint_frames"],
-            **{str(w): _at_gamma(_score_clips(models, clips, f2, o2, d2, [config.gamma], w,
-                                              moving), config.gamma)
-               for w in config.occlusion_windows}}
+        row: dict = {"occluded_joint_frames": stats["occluded_joint_frames"]}
+        for w in config.occlusion_windows:
+            res = _score_clips(models, clips, f2, o2, d2, gammas, w, moving)
+            row[str(w)] = {**{m: res[m] for m in MODELS if m != "pahmm"},
+                           **{f"pahmm@{g}": res["pahmm"][g] for g in gammas}}
+        occlusion[str(r)] = row
     # Per-tick cost of the recogniser (pure step, M behaviours, N states, window F).
     pa = models["pahmm"]
     pa.reset()
@@ -824,6 +829,42 @@ def calibrate(rows: list[dict], config: Config) -> dict:
             "accuracy": acc, "n_trials": len(rows), "baselines": baselines}
 
 
+def occlusion_summary(rows: list[dict], calib_rows: list[dict], config: Config) -> dict:
+    """``{radius: {"occluded_arm_joint_share", F: {model: accuracy}}}`` of the occlusion
+    sweep over the evaluation ``rows``.
+
+    Models: the baselines, ``pahmm`` at ``config.gamma``, ``pahmm@gamma`` at every gamma of
+    the sweep, and -- with calibration rows -- ``pahmm_calibrated``: the PaHMM at the
+    gamma that is best on the calibration trials re-tracked with the same radius and scored
+    with the same F (ties to the gamma nearest ``config.gamma``), the paper's "obtain gamma
+    empirically" applied to each tracking condition; the chosen gamma is
+    ``gamma_calibrated``.
+    """
+    out: dict = {}
+    if not rows or not rows[0].get("occlusion_sweep"):
+        return out
+    n_arm = 4 * sum(r["n_ticks"] for r in rows)
+    for k in rows[0]["occlusion_sweep"]:
+        entry: dict = {"occluded_arm_joint_share": sum(
+            r["occlusion_sweep"][k]["occluded_joint_frames"] for r in rows) / max(n_arm, 1)}
+        for w in map(str, config.occlusion_windows):
+            keys = list(rows[0]["occlusion_sweep"][k][w])
+            acc = {m: _accuracy(np.sum([np.asarray(r["occlusion_sweep"][k][w][m])
+                                        for r in rows], axis=0)) for m in keys}
+            acc["pahmm"] = acc[f"pahmm@{config.gamma}"]
+            cal_rows = [r for r in calib_rows if k in r.get("occlusion_sweep", {})]
+            if cal_rows:
+                gk = [m for m in keys if m.startswith("pahmm@")]
+                cacc = {m: _accuracy(np.sum([np.asarray(r["occlusion_sweep"][k][w][m])
+                                             for r in cal_rows], axis=0)) for m in gk}
+                best = max(gk, key=lambda m: (cacc[m], -abs(float(m[6:]) - config.gamma)))
+                acc["pahmm_calibrated"] = acc[best]
+                acc["gamma_calibrated"] = float(best[6:])
+            entry[w] = acc
+        out[k] = entry
+    return out
+
+
 def evaluate(config: Config, models, ctx):
     """Table III: confusion of PaHMM, HOHMM and HRIHMM over 5 participants x 3 locations."""
     from lfd_drake.eval.report import Report
@@ -831,10 +872,10 @@ def evaluate(config: Config, models, ctx):
     # Calibration first (other participants), so that the recogniser running online in the
     # evaluation trials uses the calibrated (gamma, F); the offline scorings set their own
     # gamma and F and do not depend on it.
-    calib_out, cal = [], None
+    calib_out, calib_ok, cal = [], [], None
     if config.calibration_trials > 0:
         calib = replace(config, participant_seed=config.participant_seed + 101,
-                        noise_sweep=(), occlusion_sweep=())
+                        noise_sweep=())
         calib_out = ctx.run(run_trial, calib, config.calibration_trials, models=models,
                             desc=f"{NAME} calibration", seed_offset=100_003)
         calib_ok = [o.metrics for o in calib_out if o.ok]
@@ -920,15 +961,7 @@ def evaluate(config: Config, models, ctx):
     metrics["noise_sweep"] = {k: {m: _accuracy(np.sum([np.asarray(r["noise_sweep"][k][m])
                                                        for r in ok], axis=0))
                                   for m in MODELS} for k in nkeys}
-    okeys = list(ok[0]["occlusion_sweep"])
-    n_arm = 4 * sum(r["n_ticks"] for r in ok)
-    metrics["occlusion_sweep"] = {
-        k: {"occluded_arm_joint_share": sum(r["occlusion_sweep"][k]["occluded_joint_frames"]
-                                            for r in ok) / max(n_arm, 1),
-            **{str(w): {m: _accuracy(np.sum([np.asarray(r["occlusion_sweep"][k][str(w)][m])
-                                             for r in ok], axis=0)) for m in MODELS}
-               for w in config.occlusion_windows}}
-        for k in okeys}
+    metrics["occlusion_sweep"] = occlusion_summary(ok, calib_ok, config)
     # Calibration trials (other participants, for gamma) are listed after the evaluation
     # trials; their trial ids restart at 0, so each row names its set.
     metrics["per_trial"] = [{"trial_id": o.trial_id, "seed": o.seed, "ok": o.ok,
@@ -1042,13 +1075,18 @@ def _markdown(config: Config, metrics: dict) -> str:
                   f"{g}: {100 * v:.1f}%" for g, v in metrics["gamma_sweep"].items()) + ".", ""]
     occ = metrics.get("occlusion_sweep") or {}
     if occ:
+        cols = [m for m in OCCLUSION_MODELS if m in next(iter(occ.values()))[
+            str(config.occlusion_windows[0])]]
         lines += ["Occlusion sweep (offline re-tracking with a larger occluding sphere around "
-                  f"the bag, gamma = {config.gamma}; mean accuracy %, PaHMM / HOHMM / HRIHMM):",
-                  "", "| radius (m) | occluded arm-joint frames | "
+                  "the bag; mean accuracy %, " + " / ".join(OCCLUSION_LABELS[m] for m in cols)
+                  + "; the calibrated gamma in brackets):", "",
+                  "| radius (m) | occluded arm-joint frames | "
                   + " | ".join(f"F = {w}" for w in config.occlusion_windows) + " |",
                   "|---|---|" + "---|" * len(config.occlusion_windows)]
         for r, row in occ.items():
-            cells = [" / ".join(f"{100 * row[str(w)][m]:.1f}" for m in TABLE_MODELS)
+            cells = [" / ".join(f"{100 * row[str(w)][m]:.1f}" for m in cols)
+                     + (f" ({row[str(w)]['gamma_calibrated']})"
+                        if "gamma_calibrated" in row[str(w)] else "")
                      for w in config.occlusion_windows]
             lines.append(f"| {r} | {100 * row['occluded_arm_joint_share']:.1f} % | "
                          + " | ".join(cells) + " |")
@@ -1119,12 +1157,13 @@ def _evaluate_figures(config: Config, metrics: dict, out_dir: Path) -> list[str]
         fig, axes = plt.subplots(1, len(wins), figsize=(5 * len(wins), 4), squeeze=False)
         xs = [100 * row["occluded_arm_joint_share"] for row in occ.values()]
         for ax, w in zip(axes[0], wins, strict=True):
-            for m in MODELS:
-                ax.plot(xs, [100 * row[str(w)][m] for row in occ.values()], "o-",
-                        label=LABELS[m])
+            for m in OCCLUSION_MODELS:
+                if m in next(iter(occ.values()))[str(w)]:
+                    ax.plot(xs, [100 * row[str(w)][m] for row in occ.values()], "o-",
+                            label=OCCLUSION_LABELS[m])
             ax.set_xlabel("occluded arm-joint frames (%)")
             ax.set_ylabel("mean accuracy (%)")
-            ax.set_title(f"F = {w}, gamma = {config.gamma}")
+            ax.set_title(f"F = {w}")
         axes[0][0].legend()
         fig.tight_layout()
         fig.savefig(out_dir / "sweep_occlusion.png", dpi=90)

@@ -165,6 +165,34 @@ def test_calibration_picks_the_best_pair_nearest_the_defaults():
     assert cal["baselines"]["hohmm"]["accuracy"]["60"] == pytest.approx(0.85)
 
 
+def test_occlusion_summary_calibrates_gamma_per_radius_on_the_calibration_rows():
+    def counts(acc):
+        c = np.zeros((4, 3))
+        for j in range(3):
+            c[j, j], c[3, j] = 100 * acc, 100 * (1 - acc)
+        return c.tolist()
+
+    cfg = sc.Config(occlusion_windows=(30,))
+
+    def row(accs, occluded):  # accs: {radius: {model: accuracy}}
+        return {"n_ticks": 100, "occlusion_sweep": {
+            r: {"occluded_joint_frames": occluded, "30": {m: counts(a) for m, a in am.items()}}
+            for r, am in accs.items()}}
+
+    ev = {"0.28": {"pahmm@0.4": 0.95, "pahmm@1.5": 0.90, "hohmm": 0.93},
+          "0.8": {"pahmm@0.4": 0.85, "pahmm@1.5": 0.80, "hohmm": 0.90}}
+    # On the calibration rows 1.5 wins at 0.8 m and ties at 0.28 m (tie -> 0.4).
+    ca = {"0.28": {"pahmm@0.4": 0.9, "pahmm@1.5": 0.9, "hohmm": 0.5},
+          "0.8": {"pahmm@0.4": 0.7, "pahmm@1.5": 0.8, "hohmm": 0.5}}
+    out = sc.occlusion_summary([row(ev, 40)] * 2, [row(ca, 0)], cfg)
+    assert out["0.28"]["occluded_arm_joint_share"] == pytest.approx(0.1)  # 80 / (4 * 200)
+    a, b = out["0.28"]["30"], out["0.8"]["30"]
+    assert a["pahmm"] == pytest.approx(0.95) and a["gamma_calibrated"] == 0.4
+    assert b["gamma_calibrated"] == 1.5 and b["pahmm_calibrated"] == pytest.approx(0.80)
+    assert b["hohmm"] == pytest.approx(0.90)  # chosen on calibration, scored on evaluation
+    assert "pahmm_calibrated" not in sc.occlusion_summary([row(ev, 0)], [], cfg)["0.8"]["30"]
+
+
 def test_cooperative_flag_eq4():
     u = np.zeros((120, 8))
     u[60:, 0] = np.linspace(0, 1.5, 60)  # 0.75 rad/s from frame 60
