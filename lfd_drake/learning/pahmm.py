@@ -973,7 +973,7 @@ def sticky_rest_object_model(places, emission_floor: float = OBJECT_EMISSION_FLO
         takes for an observed ``s``.
     """
     pi = np.asarray(places, dtype=float).reshape(-1)
-    if pi.ndim != 1 or len(pi) < 1 or np.any(pi < 0) or not np.isclose(pi.sum(), 1.0):
+    if len(pi) < 1 or np.any(pi < 0) or not np.isclose(pi.sum(), 1.0):
         raise ValueError(f"places must be a probability vector, got {places!r}")
     K = len(pi)
     B = (1.0 - emission_floor) * np.eye(K) + emission_floor / K
