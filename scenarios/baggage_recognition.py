@@ -591,9 +591,10 @@ def _offline_features(true_skel, bag_p, errors_scale, seed, occlusion_radius_m=N
     unobserved), so that row ``k`` lines up with the live features and the clips.
     ``occlusion_radius_m`` replaces the tracker's occlusion radius (the sphere around the
     bag that hides an elbow or wrist behind it); ``stats`` (a dict), if given, receives
-    the re-tracking's ``occluded_joint_frames`` and ``frames``. Every call with the same
-    ``seed`` draws the same random numbers, so the levels of a sweep differ only in the
-    swept setting.
+    the re-tracking's ``occluded_joint_frames`` and ``frames``. The noise and dropout
+    draws come from one stream and the occlusion episodes' draws from another, so calls
+    with the same ``seed`` and noise level get the same noise and dropouts at every
+    occlusion radius.
     """
     from lfd_drake.learning.pahmm import (
         UserFeatureExtractor,
@@ -607,7 +608,8 @@ def _offline_features(true_skel, bag_p, errors_scale, seed, occlusion_radius_m=N
     errors = TrackerErrors(noise_scale=errors_scale)
     if occlusion_radius_m is not None:
         errors = replace(errors, occlusion_radius_m=float(occlusion_radius_m))
-    noise = SkeletonNoise(make_rng(seed, 23), CAMERA_P_W, errors)
+    noise = SkeletonNoise(make_rng(seed, 23), CAMERA_P_W, errors,
+                          occlusion_rng=make_rng(seed, 24))
     ex = UserFeatureExtractor()
     feats, obj, dist = [], [], []
     for t in range(len(true_skel)):

@@ -459,6 +459,17 @@ def test_tracker_noise_dropouts_and_occlusion():
     first, ok = noise.apply(pts, None)
     frozen, _ = noise.apply(pts + 0.1, bag)
     np.testing.assert_array_equal(frozen[3], first[3])  # frozen joint
+    # With its own occlusion generator the noise and dropouts do not depend on how often
+    # joints are occluded (the offline occlusion sweep's common random numbers).
+    runs = []
+    for radius in (0.0, 0.5):
+        sk = SkeletonNoise(np.random.default_rng(4), (0, 0, 1.85),
+                           TrackerErrors(p_dropout=0.2, occlusion_radius_m=radius),
+                           occlusion_rng=np.random.default_rng(5))
+        runs.append([sk.apply(pts, bag) for _ in range(50)])
+    assert [ok for _, ok in runs[0]] == [ok for _, ok in runs[1]]
+    assert sum(not ok for _, ok in runs[0]) > 0
+    np.testing.assert_array_equal(runs[0][-1][0][0], runs[1][-1][0][0])  # torso: never hidden
     drop = SkeletonNoise(np.random.default_rng(0), (0, 0, 1.85), TrackerErrors(p_dropout=1.0))
     out, ok = drop.apply(pts)
     assert not ok and np.isnan(out).all()
@@ -1070,10 +1081,34 @@ def test_decide_two_stage_known_cases():
     full_b = (np.array([-0.5, -2.0, -3.0]), 10, None, 0, -4.0, None)
     m, conf, rest = decide_two_stage(full_b, tail_rest, 0.0, **kw)
     assert m == -1 and rest > conf.max()
-    # The tail abstains (dropouts): the one-stage decision on the window.
+    # The HRI layer abstains on the tail (dropouts): the one-stage decision on the
+    # window, even when the object layer could vote on the tail (it cannot tell a still
+    # bag at rest from one at a behaviour's start).
     tail_none = (np.zeros(3), 0, None, 0, 0.0, None)
     assert decide_two_stage(full_b, tail_none, 0.0, **kw)[0] == \
         decide_with_rest(*full_b[:4], 0.0, *full_b[4:], **kw)[0] == 0
+    kw5 = {**kw, "min_observed": 5}
+    full_o = (np.array([-0.5, -2.0, -3.0]), 10, np.array([-0.1, -0.1, -3.0]), 10, -4.0, -0.1)
+    tail_o = (np.array([-1.0, -1.0, -1.0]), 4, np.array([-0.1, -0.1, -3.0]), 5, -0.5, -0.05)
+    assert decide_two_stage(full_o, tail_o, 0.4, **kw5)[0] == \
+        decide_with_rest(*full_o[:4], 0.4, *full_o[4:], **kw5)[0] == 0
+
+
+def test_new_settings_round_trip_and_legacy_files(models, tmp_path):
+    from lfd_drake.learning.serialization import load_arrays, save_arrays
+
+    pa = models["pahmm"]
+    q = PaHMM.load(pa.save(tmp_path / "pa.npz"))
+    assert (q.rest_object, q.rest_window) == ("sticky", 5)
+    assert q.with_settings(anchored=False).rest_window == 0  # still the default
+    assert models["hrihmm"].with_settings(anchored=False).rest_window == 0
+    h = SingleLayerHMM.load(models["hohmm"].save(tmp_path / "ho.npz"))
+    assert h.rest_window == 5 and h.with_settings(anchored=False).rest_window == 0
+    # A file written before these settings existed decides as it did then.
+    arrays, params = load_arrays(tmp_path / "pa.npz", "PaHMM")
+    del params["rest_object"], params["rest_window"]
+    old = PaHMM.load(save_arrays(tmp_path / "old.npz", "PaHMM", arrays, params))
+    assert (old.rest_object, old.rest_window) == ("histogram", 0)
 
 
 def test_rest_window_setting(models):

@@ -869,7 +869,7 @@ def decide_with_rest(ll_hri, n_hri, ll_obj, n_obj, gamma, ll_rest_hri, ll_rest_o
     return m, score[:-1], float(score[-1])
 
 
-def decide_two_stage(full, tail, gamma, *, candidates, **kw):
+def decide_two_stage(full, tail, gamma, *, candidates, min_observed: int = 5, **kw):
     """Rest detected on the recent frames, the behaviour identified on the whole window.
 
     ``full`` and ``tail`` are ``(ll_hri, n_hri, ll_obj, n_obj, ll_rest_hri, ll_rest_obj)``
@@ -886,19 +886,22 @@ def decide_two_stage(full, tail, gamma, *, candidates, **kw):
     flipped (measured: the per-frame rest log-density falls below the behaviour's at the
     first moving frame, the window's rest posterior about 5 frames later); when the user
     stops, the window holds the finished motion and a behaviour keeps winning. Whether the
-    user is acting is a question about the last few frames. If the tail's models all
-    abstain (fewer than ``min_observed`` observed frames), the one-stage decision on
-    ``full`` is returned instead.
+    user is acting is a question about the last few frames, and the body is the evidence
+    of it: if the HRI layer abstains on the tail (fewer than ``min_observed`` observed
+    frames: a dropout, occlusion), the one-stage decision on ``full`` is returned instead
+    (the object layer alone cannot tell a resting user from a behaviour's start, where
+    the bag also lies still).
 
     Returns:
         ``(behaviour or -1, confidence (M,), rest confidence of the deciding stage)``.
     """
+    kw["min_observed"] = min_observed
+    if tail[1] < min_observed:  # no body evidence on the last frames
+        return decide_with_rest(*full[:4], gamma, *full[4:], candidates=candidates, **kw)
     m1, conf1, rest1 = decide_with_rest(*tail[:4], gamma, *tail[4:], candidates=candidates,
                                         **kw)
-    if m1 < 0:
-        if rest1 > 0.0 or np.any(conf1):  # rest won on the recent frames
-            return -1, conf1, rest1
-        return decide_with_rest(*full[:4], gamma, *full[4:], candidates=candidates, **kw)
+    if m1 < 0:  # rest won on the recent frames (the HRI layer voted, so no abstention)
+        return -1, conf1, rest1
     m, conf = decide(*full[:4], gamma, candidates=candidates, **{**kw, "none_threshold": 0.0})
     return m, conf, rest1
 
@@ -1242,12 +1245,22 @@ class _HMMBank:
         ``none_threshold``, ``anchored``, ``object_input``, ``observe_none``, ``use_rest``,
         ``rest_window``.
         """
-        args = {s: getattr(self, s) for s in self._SETTINGS}
+        args = self._settings()
         args.update({a: getattr(self, a) for a in self._OPTIONAL_ARRAYS})
-        if "rest_window" in args and self._rest_window_arg is None:
-            args["rest_window"] = None  # the default follows min_observed and anchored
         args.update(kw)
         return type(self)(self.names, *(getattr(self, a) for a in self._ARRAYS), **args)
+
+    #: Settings added after model files were first written, with the value that keeps an
+    #: older file (which lacks them) deciding as it did when it was measured.
+    _LEGACY_SETTINGS: dict = {}
+
+    def _settings(self) -> dict:
+        """The keyword settings as given (``rest_window=None`` stays ``None``, so that the
+        default keeps following ``min_observed`` and ``anchored``)."""
+        args = {s: getattr(self, s) for s in self._SETTINGS}
+        if "rest_window" in args:
+            args["rest_window"] = self._rest_window_arg
+        return args
 
     # ---------------------------------------------------------- persistence
     def save(self, path: str | Path) -> Path:
@@ -1255,16 +1268,20 @@ class _HMMBank:
         arrays = {a: getattr(self, a) for a in self._ARRAYS}
         arrays.update({a: getattr(self, a) for a in self._OPTIONAL_ARRAYS
                        if getattr(self, a) is not None})
-        params = {"names": list(self.names), **{s: getattr(self, s) for s in self._SETTINGS}}
+        params = {"names": list(self.names), **self._settings()}
         return save_arrays(path, self.CLASS, arrays, params)
 
     @classmethod
     def load(cls: type[_Bank], path: str | Path) -> _Bank:
-        """Read a file written by :meth:`save` (raises ``ModelFileError`` on bad files)."""
+        """Read a file written by :meth:`save` (raises ``ModelFileError`` on bad files).
+
+        A setting the file lacks takes its ``_LEGACY_SETTINGS`` value if it has one (the
+        rule the file's model was written under), else the constructor default."""
         arrays, params = load_arrays(path, cls.CLASS)
+        settings = {**cls._LEGACY_SETTINGS, **{s: params[s] for s in cls._SETTINGS
+                                                if s in params}}
         try:
-            return cls(params["names"], *(arrays[a] for a in cls._ARRAYS),
-                       **{s: params[s] for s in cls._SETTINGS if s in params},
+            return cls(params["names"], *(arrays[a] for a in cls._ARRAYS), **settings,
                        **{a: arrays[a] for a in cls._OPTIONAL_ARRAYS if a in arrays})
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelFileError(f"{path}: invalid {cls.CLASS} contents ({exc})") from exc
@@ -1754,6 +1771,7 @@ class PaHMM(_HMMBank):
     _SETTINGS = ("gamma", "window", "min_observed", "none_threshold", "anchored",
                  "observe_none", "use_rest", "reset_at_rest", "rest_tol",
                  "rest_object", "rest_window")
+    _LEGACY_SETTINGS = {"rest_object": "histogram", "rest_window": 0}
     _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance", "rest_obj_emission")
 
 
@@ -1814,7 +1832,7 @@ class SingleLayerHMM(_HMMBank):
                    window=pahmm.window, min_observed=pahmm.min_observed,
                    none_threshold=pahmm.none_threshold, label=label, anchored=pahmm.anchored,
                    use_rest=pahmm.use_rest, rest_mean=pahmm.rest_mean,
-                   rest_variance=pahmm.rest_variance, rest_window=pahmm.rest_window)
+                   rest_variance=pahmm.rest_variance, rest_window=pahmm._rest_window_arg)
 
     @classmethod
     def fit(cls, names: Sequence[str], segments: Sequence[np.ndarray], cooperative,
@@ -1928,6 +1946,7 @@ class SingleLayerHMM(_HMMBank):
                "cooperative")
     _SETTINGS = ("window", "label", "min_observed", "none_threshold", "anchored",
                  "object_input", "observe_none", "use_rest", "rest_window")
+    _LEGACY_SETTINGS = {"rest_window": 0}
     _OPTIONAL_ARRAYS = ("rest_mean", "rest_variance", "rest_weights")
 
 

@@ -446,12 +446,17 @@ class SkeletonNoise:
         rng: ``numpy.random.Generator``.
         camera_p_W: Camera position in the world.
         errors: :class:`TrackerErrors`.
+        occlusion_rng: Generator of the occlusion episodes' draws (freeze or jump, jump
+            offset); default ``rng``. A separate one keeps the noise and dropout draws
+            the same whatever the occlusion radius (the offline occlusion sweep).
     """
 
     ARM_JOINTS = (2, 3, 5, 6)
 
-    def __init__(self, rng, camera_p_W, errors: TrackerErrors | None = None):
+    def __init__(self, rng, camera_p_W, errors: TrackerErrors | None = None,
+                 occlusion_rng=None):
         self.rng = rng
+        self.occlusion_rng = rng if occlusion_rng is None else occlusion_rng
         self.camera = np.asarray(camera_p_W, dtype=float)
         self.errors = errors or TrackerErrors()
         self.reset()
@@ -497,9 +502,10 @@ class SkeletonNoise:
                 continue
             self.n_occluded += 1
             if self.occ_mode[j] == 0:  # episode starts
-                self.occ_mode[j] = 2 if self.rng.random() < e.p_jump else 1
-                v = self.rng.normal(size=3)
-                self.occ_offset[j] = v / np.linalg.norm(v) * self.rng.uniform(*e.jump_m)
+                g = self.occlusion_rng
+                self.occ_mode[j] = 2 if g.random() < e.p_jump else 1
+                v = g.normal(size=3)
+                self.occ_offset[j] = v / np.linalg.norm(v) * g.uniform(*e.jump_m)
             if self.occ_mode[j] == 1 and np.all(np.isfinite(self.last[j])):
                 out[j] = self.last[j]
             else:
