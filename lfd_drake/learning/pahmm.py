@@ -625,6 +625,14 @@ class _HeldMotionAngles:
     """The :data:`MOTION_ANGLES` of a frame, NaN entries repeating the last good ones
     (``None`` until a first good frame) -- the input of the online arm detectors."""
 
+    @staticmethod
+    def _rest_pose(rest_angles) -> np.ndarray:
+        """The :data:`MOTION_ANGLES` of an ``(8,)`` rest pose (validated)."""
+        r = np.asarray(rest_angles, dtype=float)
+        if r.shape != (N_ANGLES,) or not np.all(np.isfinite(r)):
+            raise ValueError(f"rest_angles must be {N_ANGLES} finite angles, got {r!r}")
+        return r[_MOTION_IDX]
+
     def _reset_held(self) -> None:
         self._last = None
 
@@ -659,12 +667,7 @@ class MotionOnset(_HeldMotionAngles):
     def __init__(self, alpha: float = 0.015, lag: int = 10, min_rest: int = 15,
                  rest_angles=None, rest_tol: float = 0.25):
         self.alpha, self.lag, self.min_rest = float(alpha), int(lag), int(min_rest)
-        self.rest = None
-        if rest_angles is not None:
-            r = np.asarray(rest_angles, dtype=float)
-            if r.shape != (N_ANGLES,) or not np.all(np.isfinite(r)):
-                raise ValueError(f"rest_angles must be {N_ANGLES} finite angles, got {r!r}")
-            self.rest = r[_MOTION_IDX]
+        self.rest = None if rest_angles is None else self._rest_pose(rest_angles)
         self.rest_tol = float(rest_tol)
         self.reset()
 
@@ -711,10 +714,7 @@ class RestReturn(_HeldMotionAngles):
 
     def __init__(self, rest_angles, rest_tol: float = 0.25, min_rest: int = 15,
                  smooth_frames: int = 7):
-        r = np.asarray(rest_angles, dtype=float)
-        if r.shape != (N_ANGLES,) or not np.all(np.isfinite(r)):
-            raise ValueError(f"rest_angles must be {N_ANGLES} finite angles, got {r!r}")
-        self.rest = r[_MOTION_IDX]
+        self.rest = self._rest_pose(rest_angles)
         self.rest_tol, self.min_rest = float(rest_tol), int(min_rest)
         self.smooth_frames = max(1, int(smooth_frames))
         self.reset()
@@ -742,6 +742,12 @@ class RestReturn(_HeldMotionAngles):
             self._fired = True
             return True
         return False
+
+
+def _one_model(ll) -> float:
+    """A rest scorer's log-likelihood as a float (a :class:`RestScorer` returns one, the
+    sticky model's one-model :class:`WindowScorer` a ``(1,)`` array)."""
+    return float(np.asarray(ll).reshape(-1)[0])
 
 
 @dataclass
@@ -1722,16 +1728,14 @@ class PaHMM(_HMMBank):
         r_h = r_o = None
         if st.rest_hri is not None:
             r_h = st.rest_hri.step(self.rest_log_b(x))[0]
-            r_o = st.rest_obj.step(self.rest_object_log_b(symbol))[0]
-            r_o = float(np.asarray(r_o).reshape(-1)[0])
+            r_o = _one_model(st.rest_obj.step(self.rest_object_log_b(symbol))[0])
         return ll_h, n_h, states, ll_o, n_o, r_h, r_o
 
     def _tails(self, st: OnlineState) -> tuple:
         """The scores of the last ``rest_window`` frames (:func:`decide_two_stage`)."""
         k = self.rest_window
         (th, nh), (to, no) = st.hri.tail(k), st.obj.tail(k)
-        r_o = float(np.asarray(st.rest_obj.tail(k)[0]).reshape(-1)[0])
-        return th, nh, to, no, st.rest_hri.tail(k)[0], r_o
+        return th, nh, to, no, st.rest_hri.tail(k)[0], _one_model(st.rest_obj.tail(k)[0])
 
     def window_scores(self, features, object_symbols) -> dict:
         """:meth:`reset`, then the per-tick window log-likelihoods over a recorded clip.
@@ -1748,20 +1752,19 @@ class PaHMM(_HMMBank):
         o = np.asarray(object_symbols, dtype=int)
         self.reset()
         keys = ("ll_hri", "n_hri", "state", "ll_obj", "n_obj", "ll_rest_hri", "ll_rest_obj")
-        out = {k: [] for k in (*keys, "tail")}
+        out = {k: [] for k in keys}
         rest = self._online.rest_hri is not None
+        tails = []
         for x, s in zip(X, o, strict=True):
             for key, v in zip(keys, self._absorb(self._online, x, s), strict=True):
                 out[key].append(v)
             if rest and self.rest_window:
-                out["tail"].append(self._tails(self._online))
+                tails.append(self._tails(self._online))
         if not rest:
             del out["ll_rest_hri"], out["ll_rest_obj"]
-        if not out["tail"]:
-            del out["tail"]
-        res = {k: np.array(v) for k, v in out.items() if k != "tail"}
-        if "tail" in out:
-            res["tail"] = out["tail"]
+        res = {k: np.array(v) for k, v in out.items()}
+        if tails:
+            res["tail"] = tails
         return res
 
     # with_settings / save / load: _HMMBank, driven by these constructor arguments.
