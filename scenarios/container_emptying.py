@@ -931,18 +931,60 @@ def paired_comparison(rows, key: str, time_limit_s: float) -> dict | None:
     """GMRa vs GMR from the same starts (rows sharing ``row[key]``), failures censored.
 
     Returns the number of starts where each policy emptied the box sooner, ties (equal
-    within 1 ms; exits are detected on a 20 ms grid), and the median and mean of
-    ``t_gmra - t_gmr`` (negative: GMRa faster).
+    within 1 ms; exit times are interpolated between 20 ms checks), the median and mean of
+    ``t_gmra - t_gmr`` (negative: GMRa faster), and two two-sided tests of "no difference"
+    over the untied pairs: the Wilcoxon signed-rank test (``wilcoxon_p``, scipy) and the
+    sign test on the faster counts (``sign_test_p``, exact binomial). Both are 1.0 when
+    every pair ties.
     """
+    from scipy.stats import binomtest, wilcoxon
+
     by = {}
     for r in rows:
         by.setdefault(r[key], {})[r["driver"]] = _censored_time(r, time_limit_s)
     d = np.array([v["gmra"] - v["gmr"] for v in by.values() if "gmra" in v and "gmr" in v])
     if d.size == 0:
         return None
-    return {"n_pairs": int(d.size), "gmra_faster": int(np.sum(d < -1e-3)),
-            "gmr_faster": int(np.sum(d > 1e-3)), "ties": int(np.sum(np.abs(d) <= 1e-3)),
-            "median_diff_s": float(np.median(d)), "mean_diff_s": float(np.mean(d))}
+    untied = d[np.abs(d) > 1e-3]
+    faster = int(np.sum(untied < 0))
+    w_p = float(wilcoxon(untied).pvalue) if untied.size else 1.0
+    s_p = float(binomtest(faster, untied.size).pvalue) if untied.size else 1.0
+    return {"n_pairs": int(d.size), "gmra_faster": faster,
+            "gmr_faster": int(untied.size - faster), "ties": int(d.size - untied.size),
+            "median_diff_s": float(np.median(d)), "mean_diff_s": float(np.mean(d)),
+            "wilcoxon_p": w_p, "sign_test_p": s_p}
+
+
+#: Significance level of the paired time comparison in :func:`target_verdict`.
+TARGET_ALPHA = 0.05
+#: Success rate the target asks of GMRa from random positions.
+TARGET_SUCCESS = 0.9
+
+
+def target_verdict(success_random: dict, paired_random: dict | None) -> dict:
+    """The issue's target, checked: GMRa empties the box from >= 90 % of the random
+    positions and beats GMR there.
+
+    "Beats" is decided on success first: a higher success rate wins. At equal success it
+    is decided on the paired time to empty from the same starts: GMRa beats GMR when the
+    median paired difference is negative and the Wilcoxon signed-rank test rejects "no
+    difference" at :data:`TARGET_ALPHA` (two-sided); GMR beats GMRa in the mirror case;
+    otherwise the two tie. A one-seed lead that the test cannot tell from noise is a tie.
+    """
+    g, b = success_random.get("gmra"), success_random.get("gmr")
+    if g is None or b is None:
+        return {"met": False, "comparison": "not run", "gmra_success_ok": False}
+    if g != b:
+        comp = "gmra" if g > b else "gmr"
+        basis = "success rate"
+    elif paired_random is None or paired_random["wilcoxon_p"] >= TARGET_ALPHA:
+        comp, basis = "tie", "paired time to empty"
+    else:
+        comp = "gmra" if paired_random["median_diff_s"] < 0 else "gmr"
+        basis = "paired time to empty"
+    ok = bool(g >= TARGET_SUCCESS)
+    return {"met": bool(ok and comp == "gmra"), "gmra_success_ok": ok, "comparison": comp,
+            "decided_on": basis, "alpha": TARGET_ALPHA}
 
 
 def evaluate(config: Config, models: ContainerModels, ctx):
@@ -1001,6 +1043,8 @@ def evaluate(config: Config, models: ContainerModels, ctx):
         "trials_random": rr,
         "trials_centre": cr,
     })
+    metrics["target"] = target_verdict(metrics["success_rate"]["random"],
+                                       metrics["paired_time_to_empty"]["random"])
     figs = []
     figure_mi(models, out / "mi_scores.png")
     figs.append("mi_scores.png")
@@ -1061,17 +1105,19 @@ def _markdown(config: Config, m: dict) -> str:
         p_ = pr.get(c)
         if qs[c]["gmra"] is None and qs[c]["gmr"] is None:
             continue
-        pair_s = ("—" if p_ is None else
+        pair_s = ("— | — | —" if p_ is None else
                   f"{p_['gmra_faster']} / {p_['gmr_faster']} / {p_['ties']} | "
-                  f"{p_['median_diff_s']:+.2f}")
-        if p_ is None:
-            pair_s += " | —"
+                  f"{p_['median_diff_s']:+.3f} | {p_['wilcoxon_p']:.3g}")
         trows.append(
             f"| {c} | {_fmt(by[c]['gmra'], '.2f')} / {_fmt(by[c]['gmr'], '.2f')} | "
             f"{q(qs[c]['gmra'], 'median')} / {q(qs[c]['gmr'], 'median')} | "
             f"{q(qs[c]['gmra'], 'p90')} / {q(qs[c]['gmr'], 'p90')} | {pair_s} |")
     times = "\n".join(trows)
     rtf = _fmt(m["closed_loop_real_time_factor"], ".2f")
+    tv = m.get("target", {})
+    target = (("met" if tv.get("met") else "not met")
+              + f" (comparison: {tv.get('comparison', '—')}"
+              + (f", decided on {tv['decided_on']}" if "decided_on" in tv else "") + ")")
     return f"""## What to imitate
 
 MI scores (nats, Σ over the six joint velocities): {mi}.
@@ -1116,9 +1162,12 @@ the median of t_GMRa − t_GMR (negative: GMRa faster). The centre disc is where
 torque m g r is within {cd['k_sigma']:.0f} noise standard deviations
 ({cd['noise_torque_n_m']:.0e} N m) of the "ball gone" reading.
 
-| start | mean (s) | median (s) | 90th pct (s) | GMRa / GMR faster / ties | median Δt (s) |
-|---|---|---|---|---|---|
+| start | mean (s) | median (s) | 90th pct (s) | GMRa / GMR faster / ties | median Δt (s) | Wilcoxon p |
+|---|---|---|---|---|---|---|
 {times}
+
+Target (GMRa ≥ {100 * TARGET_SUCCESS:.0f} % from random positions and beats GMR there; on
+success, else on the paired times at p < {TARGET_ALPHA}): **{target}**.
 
 Policy tick (online forward + eq. (8)): {m['policy_step_us']:.1f} µs; GMR tick
 {m['gmr_step_us']:.1f} µs. Closed-loop real-time factor {rtf}.

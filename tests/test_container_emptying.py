@@ -618,8 +618,48 @@ def test_time_quantiles_and_paired_comparison_count_failures_at_the_limit():
     p = ce.paired_comparison(rows, "k", 10.0)     # diffs -1.0, +0.5, 0, +7.5
     assert (p["n_pairs"], p["gmra_faster"], p["gmr_faster"], p["ties"]) == (4, 1, 2, 1)
     assert p["median_diff_s"] == pytest.approx(0.25)
+    # Hand-worked over the untied diffs -1.0, +0.5, +7.5: signed ranks -2, +1, +3, so
+    # W = min(4, 2) = 2; of the 2^3 sign patterns 3 have W+ <= 2 -> p = 2 * 3/8. Sign
+    # test: 1 of 3 faster, P(X <= 1) = 4/8, two-sided 1.
+    assert p["wilcoxon_p"] == pytest.approx(0.75)
+    assert p["sign_test_p"] == pytest.approx(1.0)
     assert ce.time_quantiles(rows, "teacher", 10.0) is None
     assert ce.paired_comparison(rows[::2], "k", 10.0) is None  # GMRa rows only
+
+
+def _pairs(diffs):
+    rows = []
+    for i, d in enumerate(diffs):
+        rows.append({"driver": "gmra", "k": i, "success": True, "time_to_empty_s": 2.0 + d})
+        rows.append({"driver": "gmr", "k": i, "success": True, "time_to_empty_s": 2.0})
+    return rows
+
+
+def test_paired_tests_and_the_target_verdict():
+    # Ten starts, GMRa faster at all: exact two-sided p = 2 / 2^10 for both tests.
+    p = ce.paired_comparison(_pairs(-0.01 * np.arange(1, 11)), "k", 30.0)
+    assert p["wilcoxon_p"] == pytest.approx(2 / 1024)
+    assert p["sign_test_p"] == pytest.approx(2 / 1024)
+    v = ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, p)
+    assert v["met"] and v["comparison"] == "gmra" and v["decided_on"] == "paired time to empty"
+    # The mirror image: GMR faster everywhere.
+    q = ce.paired_comparison(_pairs(0.01 * np.arange(1, 11)), "k", 30.0)
+    v = ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, q)
+    assert not v["met"] and v["comparison"] == "gmr"
+    # All ties: no test can reject; a tie is not a win.
+    t = ce.paired_comparison(_pairs(np.zeros(5)), "k", 30.0)
+    assert (t["ties"], t["wilcoxon_p"], t["sign_test_p"]) == (5, 1.0, 1.0)
+    assert ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, t)["comparison"] == "tie"
+    # A GMRa lead of 3 of 4 starts is not significant: a tie.
+    few = ce.paired_comparison(_pairs([-0.1, -0.2, -0.3, 0.05]), "k", 30.0)
+    assert few["wilcoxon_p"] > 0.05
+    assert ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, few)["comparison"] == "tie"
+    # Success decides first, whatever the times say; >= 90 % is needed as well.
+    assert ce.target_verdict({"gmra": 0.95, "gmr": 0.8}, q)["met"]
+    low = ce.target_verdict({"gmra": 0.85, "gmr": 0.5}, p)
+    assert low["comparison"] == "gmra" and not low["met"] and not low["gmra_success_ok"]
+    assert ce.target_verdict({"gmra": 0.9, "gmr": 0.95}, p)["comparison"] == "gmr"
+    assert not ce.target_verdict({"gmra": None, "gmr": None}, None)["met"]
 
 
 def test_quick_evaluation_reports_the_centre_condition(small_config, small_models, tmp_path):
@@ -646,4 +686,6 @@ def test_quick_evaluation_reports_the_centre_condition(small_config, small_model
         assert np.hypot(*row["start_xy"]) <= m["centre_disc"]["radius_m"]
     assert set(m["mean_time_to_empty_s"]) == {"gmra", "gmr"}  # unchanged key
     assert "centre disc" in rep.markdown and "90th" in rep.markdown
+    assert set(m["target"]) >= {"met", "comparison", "gmra_success_ok"}
+    assert "Target" in rep.markdown and "Wilcoxon" in rep.markdown
     assert (tmp_path / "success_rates.png").stat().st_size > 1000
