@@ -35,6 +35,7 @@ The scene and the experiment, read top to bottom:
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -987,6 +988,48 @@ def target_verdict(success_random: dict, paired_random: dict | None) -> dict:
             "decided_on": basis, "alpha": TARGET_ALPHA}
 
 
+_PAIR_KEYS = {"trained": "position_id", "random": "random_index", "centre": "centre_index"}
+
+
+def pool_reports(paths) -> dict:
+    """Pools the paired comparison over several evaluations (e.g. one per ``--seed``).
+
+    Each path is an evaluation directory or its ``report.json``. Runs are paired by
+    (report, start), so a start is never paired across seeds, and the pooled pairs go
+    through :func:`paired_comparison` (counts, median / mean difference, Wilcoxon and sign
+    tests). Returns ``{"per_report": [{path, seed, target, paired}], "pooled": {condition:
+    paired comparison}, "success_rate": {condition: {driver: pooled rate}}}``.
+
+    Raises:
+        FileNotFoundError: a path has no ``report.json``.
+        ValueError: a report is not a ``container_emptying`` evaluation.
+    """
+    import json
+
+    per, rows = [], {c: [] for c in _PAIR_KEYS}
+    lim = None
+    for n, path in enumerate(paths):
+        f = Path(path)
+        f = f / "report.json" if f.is_dir() else f
+        if not f.is_file():
+            raise FileNotFoundError(f"no evaluation report at {f}")
+        rep = json.loads(f.read_text())
+        m = rep.get("metrics", {})
+        if rep.get("scenario") != NAME or "trials_random" not in m:
+            raise ValueError(f"{f} is not a {NAME} evaluation report")
+        lim = float(m["time_limit_s"]) if lim is None else lim
+        if float(m["time_limit_s"]) != lim:
+            raise ValueError(f"{f}: time limit {m['time_limit_s']} s differs from {lim} s")
+        per.append({"path": str(f), "seed": rep.get("seed"), "target": m.get("target"),
+                    "paired": m.get("paired_time_to_empty")})
+        for c, key in _PAIR_KEYS.items():
+            rows[c] += [{**r, "_pair": (n, r[key])} for r in m.get(f"trials_{c}", [])]
+    return {"per_report": per,
+            "pooled": {c: paired_comparison(r, "_pair", lim) for c, r in rows.items()},
+            "success_rate": {c: {d: _rate(r, d) for d in ("gmra", "gmr")}
+                             for c, r in rows.items()}}
+
+
 def evaluate(config: Config, models: ContainerModels, ctx):
     """LOO synthesis, closed loop from trained and random positions, figures, tables."""
     from lfd_drake.eval.report import Report
@@ -1162,7 +1205,7 @@ the median of t_GMRa − t_GMR (negative: GMRa faster). The centre disc is where
 torque m g r is within {cd['k_sigma']:.0f} noise standard deviations
 ({cd['noise_torque_n_m']:.0e} N m) of the "ball gone" reading.
 
-| start | mean (s) | median (s) | 90th pct (s) | GMRa / GMR faster / ties | median Δt (s) | Wilcoxon p |
+| start | mean (s) | median (s) | p90 (s) | GMRa / GMR faster / ties | median Δt (s) | Wilcoxon p |
 |---|---|---|---|---|---|---|
 {times}
 
@@ -1174,9 +1217,34 @@ Policy tick (online forward + eq. (8)): {m['policy_step_us']:.1f} µs; GMR tick
 """
 
 
-if __name__ == "__main__":
-    import sys
+def _pool_main(argv: list[str]) -> int:
+    """``python scenarios/container_emptying.py pool DIR [DIR ...]``: pooled paired table."""
+    if not argv:
+        print("usage: container_emptying.py pool EVAL_DIR [EVAL_DIR ...]", file=sys.stderr)
+        return 2
+    try:
+        res = pool_reports(argv)
+    except (FileNotFoundError, ValueError) as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    print("| report | seed | condition | GMRa / GMR faster / ties | median Δt (s) | "
+          "Wilcoxon p | verdict |")
+    print("|---|---|---|---|---|---|---|")
+    rows = [(r["path"], r["seed"], c, p, (r["target"] or {}).get("comparison", "—")
+             if c == "random" else "")
+            for r in res["per_report"] for c, p in (r["paired"] or {}).items()]
+    rows += [("pooled", "", c, p, "") for c, p in res["pooled"].items()]
+    for path, seed, c, p, verdict in rows:
+        if p is None:
+            continue
+        print(f"| {path} | {seed} | {c} | {p['gmra_faster']} / {p['gmr_faster']} / "
+              f"{p['ties']} | {p['median_diff_s']:+.3f} | {p['wilcoxon_p']:.3g} | {verdict} |")
+    return 0
 
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["pool"]:
+        sys.exit(_pool_main(sys.argv[2:]))
     from lfd_drake.cli import scenario_main
 
     sys.exit(scenario_main(sys.modules[__name__]))

@@ -662,6 +662,41 @@ def test_paired_tests_and_the_target_verdict():
     assert not ce.target_verdict({"gmra": None, "gmr": None}, None)["met"]
 
 
+def _fake_report(path, seed, diffs, scenario=ce.NAME, limit=30.0):
+    import json
+
+    rows = [{**r, "random_index": r["k"]} for r in _pairs(diffs)]
+    m = {"time_limit_s": limit, "trials_random": rows, "trials_trained": [],
+         "trials_centre": [], "target": {"comparison": "tie"},
+         "paired_time_to_empty": {"random": ce.paired_comparison(rows, "k", limit)}}
+    path.mkdir()
+    (path / "report.json").write_text(json.dumps({"scenario": scenario, "seed": seed,
+                                                  "metrics": m}))
+    return path
+
+
+def test_pool_reports_pairs_within_each_report(tmp_path):
+    # Both reports number their starts 0..n-1; pooling must not pair report 0's start k
+    # with report 1's start k (that would make 5 + 5 pairs of mixed runs, not 10).
+    a = _fake_report(tmp_path / "a", 0, -0.01 * np.arange(1, 6))
+    b = _fake_report(tmp_path / "b", 1, -0.01 * np.arange(6, 11))
+    res = ce.pool_reports([a, b / "report.json"])
+    p = res["pooled"]["random"]
+    assert (p["n_pairs"], p["gmra_faster"], p["gmr_faster"]) == (10, 10, 0)
+    assert p["wilcoxon_p"] == pytest.approx(2 / 1024)
+    assert res["pooled"]["centre"] is None
+    assert res["success_rate"]["random"] == {"gmra": 1.0, "gmr": 1.0}
+    assert [r["seed"] for r in res["per_report"]] == [0, 1]
+    with pytest.raises(FileNotFoundError, match="no evaluation report"):
+        ce.pool_reports([tmp_path / "missing"])
+    other = _fake_report(tmp_path / "c", 2, [0.1], scenario="collaborative_lifting")
+    with pytest.raises(ValueError, match="not a container_emptying"):
+        ce.pool_reports([other])
+    slow = _fake_report(tmp_path / "d", 3, [0.1], limit=60.0)
+    with pytest.raises(ValueError, match="time limit"):
+        ce.pool_reports([a, slow])
+
+
 def test_quick_evaluation_reports_the_centre_condition(small_config, small_models, tmp_path):
     from dataclasses import replace
 
