@@ -103,6 +103,9 @@ class Config:
         time_limit_s: Closed-loop time limit per trial.
         random_seed: Seed of the random initial positions (shared by both policies).
         n_centre: Closed-loop starts drawn in the centre disc (:func:`centre_position`).
+        teacher_reference: Also run the teacher (nominal :class:`TeacherParams`, seeing the
+            ball) from every closed-loop start, with the same seed: the demonstrator's own
+            time from that start, a ceiling for any policy that sees only the wrench.
         fit_seed: Seed of hmmlearn's initialisation.
     """
 
@@ -129,6 +132,7 @@ class Config:
     fit_seed: int = 0
     trained_closed_loop: tuple[int, ...] = tuple(range(1, 11))
     n_centre: int = 20
+    teacher_reference: bool = True
 
     @classmethod
     def quick(cls) -> Config:
@@ -526,9 +530,13 @@ def random_position(config: Config, index: int) -> np.ndarray:
 def _paired(config: Config, models, xy, seed: int, **tags) -> dict:
     """Both policies from the same start with the same seed (common random numbers: the
     same sensor noise, vibration and dropouts), so a paired difference is the policies'
-    and not the noise draws'. ``{"runs": [GMRa row, GMR row]}``, each row tagged."""
+    and not the noise draws'. ``{"runs": [GMRa row, GMR row(, teacher row)]}``, each row
+    tagged. With ``config.teacher_reference`` the teacher (nominal parameters) runs from
+    the same start with the same seed; its hand tremor draws from the same generator, so
+    its noise stream is not draw-for-draw the policies'."""
+    drivers = ("gmra", "gmr") + (("teacher",) if config.teacher_reference else ())
     return {"runs": [{**_closed_loop(config, models, d, xy, seed), **tags}
-                     for d in ("gmra", "gmr")]}
+                     for d in drivers]}
 
 
 def trained_trial(config: Config, models, trial_id: int, seed: int) -> dict:
@@ -825,13 +833,18 @@ def figure_success(metrics: dict, path: Path):
     fig, ax = plt.subplots(figsize=(5.5, 3.2))
     xs = np.arange(len(labels))
     val = lambda v: np.nan if v is None else v  # noqa: E731
-    ax.bar(xs - 0.18, [val(sr[k]["gmra"]) for k in labels], 0.35, label="HMM/GMRa")
-    ax.bar(xs + 0.18, [val(sr[k]["gmr"]) for k in labels], 0.35, label="GMM/GMR")
+    bars = [("gmra", "HMM/GMRa"), ("gmr", "GMM/GMR")]
+    if any(sr[k].get("teacher") is not None for k in labels):
+        bars.append(("teacher", "teacher (sees the ball)"))
+    w = 0.8 / len(bars)
+    for i, (d, name) in enumerate(bars):
+        ax.bar(xs + (i - (len(bars) - 1) / 2) * w, [val(sr[k].get(d)) for k in labels],
+               w, label=name)
     ax.set_xticks(xs, labels)
     ax.set_ylim(0, 1.25)
     ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel("success rate")
-    ax.legend(loc="upper center", ncol=2, fontsize=8)
+    ax.legend(loc="upper center", ncol=len(bars), fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -928,12 +941,15 @@ def time_quantiles(rows, driver, time_limit_s: float) -> dict | None:
             "n": len(t)}
 
 
-def paired_comparison(rows, key: str, time_limit_s: float) -> dict | None:
-    """GMRa vs GMR from the same starts (rows sharing ``row[key]``), failures censored.
+def paired_comparison(rows, key: str, time_limit_s: float, a: str = "gmra",
+                      b: str = "gmr") -> dict | None:
+    """Driver ``a`` vs driver ``b`` (default GMRa vs GMR) from the same starts (rows sharing
+    ``row[key]``), failures censored.
 
-    Returns the number of starts where each policy emptied the box sooner, ties (equal
-    within 1 ms; exit times are interpolated between 20 ms checks), the median and mean of
-    ``t_gmra - t_gmr`` (negative: GMRa faster), and two two-sided tests of "no difference"
+    Returns the number of starts where each emptied the box sooner (``{a}_faster``,
+    ``{b}_faster``), ties (equal within 1 ms; exit times are interpolated between 20 ms
+    checks), the median and mean of ``t_a - t_b`` (negative: ``a`` faster), and two
+    two-sided tests of "no difference"
     over the untied pairs: the Wilcoxon signed-rank test (``wilcoxon_p``, scipy) and the
     sign test on the faster counts (``sign_test_p``, exact binomial). Both are 1.0 when
     every pair ties.
@@ -943,15 +959,15 @@ def paired_comparison(rows, key: str, time_limit_s: float) -> dict | None:
     by = {}
     for r in rows:
         by.setdefault(r[key], {})[r["driver"]] = _censored_time(r, time_limit_s)
-    d = np.array([v["gmra"] - v["gmr"] for v in by.values() if "gmra" in v and "gmr" in v])
+    d = np.array([v[a] - v[b] for v in by.values() if a in v and b in v])
     if d.size == 0:
         return None
     untied = d[np.abs(d) > 1e-3]
     faster = int(np.sum(untied < 0))
     w_p = float(wilcoxon(untied).pvalue) if untied.size else 1.0
     s_p = float(binomtest(faster, untied.size).pvalue) if untied.size else 1.0
-    return {"n_pairs": int(d.size), "gmra_faster": faster,
-            "gmr_faster": int(untied.size - faster), "ties": int(d.size - untied.size),
+    return {"n_pairs": int(d.size), f"{a}_faster": faster,
+            f"{b}_faster": int(untied.size - faster), "ties": int(d.size - untied.size),
             "median_diff_s": float(np.median(d)), "mean_diff_s": float(np.mean(d)),
             "wilcoxon_p": w_p, "sign_test_p": s_p}
 
@@ -998,7 +1014,9 @@ def pool_reports(paths) -> dict:
     (report, start), so a start is never paired across seeds, and the pooled pairs go
     through :func:`paired_comparison` (counts, median / mean difference, Wilcoxon and sign
     tests). Returns ``{"per_report": [{path, seed, target, paired}], "pooled": {condition:
-    paired comparison}, "success_rate": {condition: {driver: pooled rate}}}``.
+    paired comparison}, "pooled_vs_teacher": {condition: {policy: comparison with the
+    teacher, None without teacher runs}}, "success_rate": {condition: {driver: pooled
+    rate}}}``.
 
     Raises:
         FileNotFoundError: a path has no ``report.json``.
@@ -1026,7 +1044,9 @@ def pool_reports(paths) -> dict:
             rows[c] += [{**r, "_pair": (n, r[key])} for r in m.get(f"trials_{c}", [])]
     return {"per_report": per,
             "pooled": {c: paired_comparison(r, "_pair", lim) for c, r in rows.items()},
-            "success_rate": {c: {d: _rate(r, d) for d in ("gmra", "gmr")}
+            "pooled_vs_teacher": {c: {p: paired_comparison(r, "_pair", lim, p, "teacher")
+                                      for p in ("gmra", "gmr")} for c, r in rows.items()},
+            "success_rate": {c: {d: _rate(r, d) for d in ("gmra", "gmr", "teacher")}
                              for c, r in rows.items()}}
 
 
@@ -1049,6 +1069,7 @@ def evaluate(config: Config, models: ContainerModels, ctx):
     conds = {"trained": (tr, "position_id"), "random": (rr, "random_index"),
              "centre": (cr, "centre_index")}
     lim = config.time_limit_s
+    drivers = ("gmra", "gmr") + (("teacher",) if config.teacher_reference else ())
     steps = policy_step_us(models)
     pair = multivalued_analysis(models)
     metrics = _model_metrics(models)
@@ -1057,19 +1078,22 @@ def evaluate(config: Config, models: ContainerModels, ctx):
         "loo_smoothness_rad_s2": {"teacher": loo["smooth_teacher"], "gmra": loo["smooth_gmra"],
                                   "gmr": loo["smooth_gmr"]},
         "loo_per_position": loo["per_position"],
-        "success_rate": {"trained": {"gmra": _rate(tr, "gmra"), "gmr": _rate(tr, "gmr")},
-                         "random": {"gmra": _rate(rr, "gmra"), "gmr": _rate(rr, "gmr")},
-                         "centre": {"gmra": _rate(cr, "gmra"), "gmr": _rate(cr, "gmr")}},
+        "success_rate": {c: {d: _rate(rows, d) for d in drivers}
+                         for c, (rows, _) in conds.items()},
         "mean_time_to_empty_s": {"gmra": _mean_time(tr + rr, "gmra"),
                                  "gmr": _mean_time(tr + rr, "gmr")},
         "mean_time_to_empty_s_by_condition": {
-            c: {d: _mean_time(rows, d) for d in ("gmra", "gmr")}
+            c: {d: _mean_time(rows, d) for d in drivers}
             for c, (rows, _) in conds.items()},
         "time_to_empty_s_quantiles": {
-            c: {d: time_quantiles(rows, d, lim) for d in ("gmra", "gmr")}
+            c: {d: time_quantiles(rows, d, lim) for d in drivers}
             for c, (rows, _) in conds.items()},
         "paired_time_to_empty": {c: paired_comparison(rows, key, lim)
                                  for c, (rows, key) in conds.items()},
+        "paired_vs_teacher": {c: {p: paired_comparison(rows, key, lim, p, "teacher")
+                                  for p in ("gmra", "gmr")}
+                              for c, (rows, key) in conds.items()}
+        if config.teacher_reference else None,
         "centre_disc": {"radius_m": centre_radius(config), "k_sigma": CENTRE_K_SIGMA,
                         "noise_torque_n_m": config.noise_torque, "ball_mass_kg": BALL_MASS,
                         "n_starts": config.n_centre},
@@ -1077,8 +1101,9 @@ def evaluate(config: Config, models: ContainerModels, ctx):
                        if tr + rr else None for d in ("gmra", "gmr")},
         "policy_step_us": steps["gmra"],
         "gmr_step_us": steps["gmr"],
-        "closed_loop_real_time_factor": float(np.mean([r["real_time_factor"]
-                                                       for r in tr + rr])) if tr + rr else None,
+        "closed_loop_real_time_factor": float(np.mean(
+            [r["real_time_factor"] for r in tr + rr if r["driver"] != "teacher"]))
+        if tr + rr else None,
         "n_random_positions": n_random,
         "time_limit_s": config.time_limit_s,
         "multivalued": pair,
@@ -1157,6 +1182,22 @@ def _markdown(config: Config, m: dict) -> str:
             f"{q(qs[c]['gmra'], 'p90')} / {q(qs[c]['gmr'], 'p90')} | {pair_s} |")
     times = "\n".join(trows)
     rtf = _fmt(m["closed_loop_real_time_factor"], ".2f")
+    pt = m.get("paired_vs_teacher") or {}
+    tt_rows = []
+    for c in ("trained", "random", "centre"):
+        cmp_ = pt.get(c) or {}
+        if not cmp_ or cmp_.get("gmra") is None:
+            continue
+        cells = " | ".join(f"{cmp_[p]['median_diff_s']:+.3f} (p {cmp_[p]['wilcoxon_p']:.2g})"
+                           for p in ("gmra", "gmr"))
+        tt_rows.append(f"| {c} | {pct(sr[c].get('teacher'))} | "
+                       f"{_fmt(by[c].get('teacher'), '.2f')} | {cells} |")
+    teacher = ("" if not tt_rows else
+               "The teacher (nominal parameters; it sees the ball) from the same starts, the "
+               "ceiling for a policy that feels only the wrench; median paired difference of "
+               "each policy's time minus the teacher's, Wilcoxon p:\n\n"
+               "| start | teacher success | teacher mean (s) | GMRa − teacher (s) | "
+               "GMR − teacher (s) |\n|---|---|---|---|---|\n" + "\n".join(tt_rows) + "\n")
     tv = m.get("target", {})
     target = (("met" if tv.get("met") else "not met")
               + f" (comparison: {tv.get('comparison', '—')}"
@@ -1209,6 +1250,7 @@ torque m g r is within {cd['k_sigma']:.0f} noise standard deviations
 |---|---|---|---|---|---|---|
 {times}
 
+{teacher}
 Target (GMRa ≥ {100 * TARGET_SUCCESS:.0f} % from random positions and beats GMR there; on
 success, else on the paired times at p < {TARGET_ALPHA}): **{target}**.
 
@@ -1227,18 +1269,21 @@ def _pool_main(argv: list[str]) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(str(exc), file=sys.stderr)
         return 2
-    print("| report | seed | condition | GMRa / GMR faster / ties | median Δt (s) | "
-          "Wilcoxon p | verdict |")
-    print("|---|---|---|---|---|---|---|")
-    rows = [(r["path"], r["seed"], c, p, (r["target"] or {}).get("comparison", "—")
-             if c == "random" else "")
+    print("| report | seed | condition | pair | first / second faster / ties | "
+          "median Δt (s) | Wilcoxon p | verdict |")
+    print("|---|---|---|---|---|---|---|---|")
+    rows = [(r["path"], r["seed"], c, p, "gmra", "gmr",
+             (r["target"] or {}).get("comparison", "—") if c == "random" else "")
             for r in res["per_report"] for c, p in (r["paired"] or {}).items()]
-    rows += [("pooled", "", c, p, "") for c, p in res["pooled"].items()]
-    for path, seed, c, p, verdict in rows:
+    rows += [("pooled", "", c, p, "gmra", "gmr", "") for c, p in res["pooled"].items()]
+    rows += [("pooled", "", c, cmp_[pol], pol, "teacher", "")
+             for c, cmp_ in res["pooled_vs_teacher"].items() for pol in ("gmra", "gmr")]
+    for path, seed, c, p, a, b, verdict in rows:
         if p is None:
             continue
-        print(f"| {path} | {seed} | {c} | {p['gmra_faster']} / {p['gmr_faster']} / "
-              f"{p['ties']} | {p['median_diff_s']:+.3f} | {p['wilcoxon_p']:.3g} | {verdict} |")
+        print(f"| {path} | {seed} | {c} | {a} − {b} | {p[f'{a}_faster']} / {p[f'{b}_faster']} "
+              f"/ {p['ties']} | {p['median_diff_s']:+.3f} | {p['wilcoxon_p']:.3g} | "
+              f"{verdict} |")
     return 0
 
 

@@ -625,6 +625,11 @@ def test_time_quantiles_and_paired_comparison_count_failures_at_the_limit():
     assert p["sign_test_p"] == pytest.approx(1.0)
     assert ce.time_quantiles(rows, "teacher", 10.0) is None
     assert ce.paired_comparison(rows[::2], "k", 10.0) is None  # GMRa rows only
+    # Any two drivers: the keys follow the names, the difference is first minus second.
+    r = ce.paired_comparison(rows, "k", 10.0, "gmr", "gmra")
+    assert (r["gmr_faster"], r["gmra_faster"], r["ties"]) == (2, 1, 1)
+    assert r["median_diff_s"] == pytest.approx(-0.25)
+    assert ce.paired_comparison(rows, "k", 10.0, "gmra", "teacher") is None
 
 
 def _pairs(diffs):
@@ -685,8 +690,9 @@ def test_pool_reports_pairs_within_each_report(tmp_path):
     assert (p["n_pairs"], p["gmra_faster"], p["gmr_faster"]) == (10, 10, 0)
     assert p["wilcoxon_p"] == pytest.approx(2 / 1024)
     assert res["pooled"]["centre"] is None
-    assert res["success_rate"]["random"] == {"gmra": 1.0, "gmr": 1.0}
+    assert res["success_rate"]["random"] == {"gmra": 1.0, "gmr": 1.0, "teacher": None}
     assert [r["seed"] for r in res["per_report"]] == [0, 1]
+    assert res["pooled_vs_teacher"]["random"] == {"gmra": None, "gmr": None}  # no teacher
     with pytest.raises(FileNotFoundError, match="no evaluation report"):
         ce.pool_reports([tmp_path / "missing"])
     other = _fake_report(tmp_path / "c", 2, [0.1], scenario="collaborative_lifting")
@@ -707,7 +713,7 @@ def test_quick_evaluation_reports_the_centre_condition(small_config, small_model
     rep = ce.evaluate(cfg, small_models, ctx)
     m = rep.metrics
     for cond in ("trained", "random", "centre"):
-        for d in ("gmra", "gmr"):
+        for d in ("gmra", "gmr", "teacher"):
             assert 0.0 <= m["success_rate"][cond][d] <= 1.0
             t = m["mean_time_to_empty_s_by_condition"][cond][d]
             assert t is None or 0.0 < t <= cfg.time_limit_s
@@ -715,8 +721,13 @@ def test_quick_evaluation_reports_the_centre_condition(small_config, small_model
             assert 0.0 < qd["median"] <= qd["p90"] <= cfg.time_limit_s
         pc = m["paired_time_to_empty"][cond]
         assert pc["gmra_faster"] + pc["gmr_faster"] + pc["ties"] == pc["n_pairs"]
+        for pol in ("gmra", "gmr"):  # each policy against the teacher, same start
+            pt = m["paired_vs_teacher"][cond][pol]
+            assert pt[f"{pol}_faster"] + pt["teacher_faster"] + pt["ties"] == pt["n_pairs"]
     assert m["paired_time_to_empty"]["centre"]["n_pairs"] == 1
-    assert len(m["trials_centre"]) == 2
+    assert [r["driver"] for r in m["trials_centre"]] == ["gmra", "gmr", "teacher"]
+    assert m["success_rate"]["centre"]["teacher"] == 1.0  # the teacher sees the ball
+    assert "teacher success" in rep.markdown
     for row in m["trials_centre"]:
         assert np.hypot(*row["start_xy"]) <= m["centre_disc"]["radius_m"]
     assert set(m["mean_time_to_empty_s"]) == {"gmra", "gmr"}  # unchanged key
