@@ -850,6 +850,52 @@ def figure_success(metrics: dict, path: Path):
     plt.close(fig)
 
 
+#: The key that names a start in each condition's trial rows (pairs runs by start).
+_PAIR_KEYS = {"trained": "position_id", "random": "random_index", "centre": "centre_index"}
+
+
+def figure_times(metrics: dict, path: Path, time_limit_s: float):
+    """Time to empty per start condition and driver: one dot per run (a failure drawn at
+    the time limit), the median as a bar; thin grey lines join the two policies' runs from
+    the same start."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    conds = [c for c in ("trained", "random", "centre") if metrics.get(f"trials_{c}")]
+    if not conds:
+        return
+    drivers = [("gmra", "HMM/GMRa"), ("gmr", "GMM/GMR"), ("teacher", "teacher (sees the ball)")]
+    present = {r["driver"] for c in conds for r in metrics[f"trials_{c}"]}
+    drivers = [d for d in drivers if d[0] in present]
+    fig, axes = plt.subplots(1, len(conds), figsize=(3.2 * len(conds), 3.4), squeeze=False)
+    for ax, c in zip(axes[0], conds, strict=True):
+        rows = metrics[f"trials_{c}"]
+        by = {}
+        for r in rows:
+            t = r["time_to_empty_s"] if r["success"] else time_limit_s
+            by.setdefault(r[_PAIR_KEYS[c]], {})[r["driver"]] = t
+        for i, (d, name) in enumerate(drivers):
+            t = np.array([v[d] for v in by.values() if d in v])
+            x = i + np.linspace(-0.15, 0.15, t.size) if t.size > 1 else np.full(t.size, i)
+            ax.scatter(x, t, s=9, alpha=0.7, label=name)
+            if t.size:
+                ax.hlines(np.median(t), i - 0.3, i + 0.3, color="k", lw=1.5)
+        pairs = [(v["gmra"], v["gmr"]) for v in by.values() if "gmra" in v and "gmr" in v]
+        for k, (a, b) in enumerate(pairs):
+            xa = -0.15 + 0.3 * k / max(len(pairs) - 1, 1)
+            ax.plot([xa, 1 + xa], [a, b], color="0.7", lw=0.5, zorder=0)
+        ax.set_xticks(range(len(drivers)), [n.split(" ")[0] for _, n in drivers])
+        ax.set_title(f"{c} ({len(by)} starts)", fontsize=9)
+        ax.set_ylim(bottom=0)
+    axes[0][0].set_ylabel("time to empty (s)")
+    axes[0][-1].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 # -------------------------------------------------------------------- run / evaluate
 def _model_metrics(models: ContainerModels) -> dict:
     from lfd_drake.learning.container import WRENCH_CHANNELS
@@ -1004,9 +1050,6 @@ def target_verdict(success_random: dict, paired_random: dict | None) -> dict:
             "decided_on": basis, "alpha": TARGET_ALPHA}
 
 
-_PAIR_KEYS = {"trained": "position_id", "random": "random_index", "centre": "centre_index"}
-
-
 def pool_reports(paths) -> dict:
     """Pools the paired comparison over several evaluations (e.g. one per ``--seed``).
 
@@ -1130,6 +1173,8 @@ def evaluate(config: Config, models: ContainerModels, ctx):
     figs.append("fig4_traces.png")
     figure_success(metrics, out / "success_rates.png")
     figs.append("success_rates.png")
+    figure_times(metrics, out / "time_to_empty.png", lim)
+    figs.append("time_to_empty.png")
     metrics["model_files"] = save_models(models, out)
     return Report(metrics=metrics, markdown=_markdown(config, metrics), figures=figs,
                   outcomes=trained + rand + centre)

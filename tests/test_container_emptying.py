@@ -735,3 +735,5 @@ def test_quick_evaluation_reports_the_centre_condition(small_config, small_model
     assert set(m["target"]) >= {"met", "comparison", "gmra_success_ok"}
     assert "Target" in rep.markdown and "Wilcoxon" in rep.markdown
     assert (tmp_path / "success_rates.png").stat().st_size > 1000
+    assert (tmp_path / "time_to_empty.png").stat().st_size > 1000
+    assert "time_to_empty.png" in rep.figures
