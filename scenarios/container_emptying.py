@@ -152,6 +152,9 @@ class Config:
             raise ValueError(f"time_limit_s must be > 0, got {self.time_limit_s}")
         if self.n_centre < 0:
             raise ValueError(f"n_centre must be >= 0, got {self.n_centre}")
+        if len(set(self.trained_closed_loop)) != len(self.trained_closed_loop):
+            raise ValueError("trained_closed_loop must not repeat a position (its runs are "
+                             f"paired by position id), got {self.trained_closed_loop}")
 
 
 @dataclass
@@ -876,16 +879,19 @@ def figure_times(metrics: dict, path: Path, time_limit_s: float):
         for r in rows:
             t = r["time_to_empty_s"] if r["success"] else time_limit_s
             by.setdefault(r[_PAIR_KEYS[c]], {})[r["driver"]] = t
+        # one horizontal offset per start, shared by its dots and its pairing line
+        offs = dict(zip(by, np.linspace(-0.15, 0.15, len(by)) if len(by) > 1 else [0.0],
+                        strict=True))
         for i, (d, name) in enumerate(drivers):
-            t = np.array([v[d] for v in by.values() if d in v])
-            x = i + np.linspace(-0.15, 0.15, t.size) if t.size > 1 else np.full(t.size, i)
-            ax.scatter(x, t, s=9, alpha=0.7, label=name)
+            ks = [k for k, v in by.items() if d in v]
+            t = np.array([by[k][d] for k in ks])
+            ax.scatter([i + offs[k] for k in ks], t, s=9, alpha=0.7, label=name)
             if t.size:
                 ax.hlines(np.median(t), i - 0.3, i + 0.3, color="k", lw=1.5)
-        pairs = [(v["gmra"], v["gmr"]) for v in by.values() if "gmra" in v and "gmr" in v]
-        for k, (a, b) in enumerate(pairs):
-            xa = -0.15 + 0.3 * k / max(len(pairs) - 1, 1)
-            ax.plot([xa, 1 + xa], [a, b], color="0.7", lw=0.5, zorder=0)
+        for k, v in by.items():
+            if "gmra" in v and "gmr" in v:
+                ax.plot([offs[k], 1 + offs[k]], [v["gmra"], v["gmr"]], color="0.7", lw=0.5,
+                        zorder=0)
         ax.set_xticks(range(len(drivers)), [n.split(" ")[0] for _, n in drivers])
         ax.set_title(f"{c} ({len(by)} starts)", fontsize=9)
         ax.set_ylim(bottom=0)
@@ -987,38 +993,78 @@ def time_quantiles(rows, driver, time_limit_s: float) -> dict | None:
             "n": len(t)}
 
 
-def paired_comparison(rows, key: str, time_limit_s: float, a: str = "gmra",
-                      b: str = "gmr") -> dict | None:
-    """Driver ``a`` vs driver ``b`` (default GMRa vs GMR) from the same starts (rows sharing
-    ``row[key]``), failures censored.
+#: Paired times closer than this (s) are ties (exit times are interpolated between 20 ms
+#: checks, so a real difference below 1 ms is not resolved).
+TIE_S = 1e-3
 
-    Returns the number of starts where each emptied the box sooner (``{a}_faster``,
-    ``{b}_faster``), ties (equal within 1 ms; exit times are interpolated between 20 ms
-    checks), the median and mean of ``t_a - t_b`` (negative: ``a`` faster), and two
-    two-sided tests of "no difference"
-    over the untied pairs: the Wilcoxon signed-rank test (``wilcoxon_p``, scipy) and the
-    sign test on the faster counts (``sign_test_p``, exact binomial). Both are 1.0 when
-    every pair ties.
+
+def paired_differences(rows, key: str, time_limit_s: float, a: str = "gmra",
+                       b: str = "gmr") -> dict:
+    """``{start: (t_a - t_b, success_a, success_b)}`` over the starts (rows sharing
+    ``row[key]``) that both drivers ran; a failure's time counts as ``time_limit_s``."""
+    by = {}
+    for r in rows:
+        by.setdefault(r[key], {})[r["driver"]] = r
+    return {k: (_censored_time(v[a], time_limit_s) - _censored_time(v[b], time_limit_s),
+                bool(v[a]["success"]), bool(v[b]["success"]))
+            for k, v in by.items() if a in v and b in v}
+
+
+def difference_tests(d, a: str = "gmra", b: str = "gmr") -> dict:
+    """Two-sided tests that paired differences ``d = t_a - t_b`` are centred on zero.
+
+    Over the untied differences (``|d| > TIE_S``): the Wilcoxon signed-rank test
+    (``wilcoxon_p``, scipy), the exact sign test on the faster counts (``sign_test_p``) and
+    the Hodges-Lehmann estimate that goes with the Wilcoxon test (``hodges_lehmann_s``, the
+    median of the Walsh averages (d_i + d_j) / 2, i <= j; negative: ``a`` faster). Ties are
+    counted, not tested; with no untied difference both p-values are 1.0 and the estimate
+    0.0. ``median_diff_s`` / ``mean_diff_s`` are over all differences, ties included.
     """
     from scipy.stats import binomtest, wilcoxon
 
-    by = {}
-    for r in rows:
-        by.setdefault(r[key], {})[r["driver"]] = _censored_time(r, time_limit_s)
-    d = np.array([v[a] - v[b] for v in by.values() if a in v and b in v])
-    if d.size == 0:
-        return None
-    untied = d[np.abs(d) > 1e-3]
+    d = np.asarray(d, dtype=float)
+    untied = d[np.abs(d) > TIE_S]
     faster = int(np.sum(untied < 0))
-    w_p = float(wilcoxon(untied).pvalue) if untied.size else 1.0
-    s_p = float(binomtest(faster, untied.size).pvalue) if untied.size else 1.0
+    if untied.size:
+        i, j = np.triu_indices(untied.size)
+        hl = float(np.median(0.5 * (untied[i] + untied[j])))
+        w_p = float(wilcoxon(untied).pvalue)
+        s_p = float(binomtest(faster, untied.size).pvalue)
+    else:
+        hl, w_p, s_p = 0.0, 1.0, 1.0
     return {"n_pairs": int(d.size), f"{a}_faster": faster,
             f"{b}_faster": int(untied.size - faster), "ties": int(d.size - untied.size),
             "median_diff_s": float(np.median(d)), "mean_diff_s": float(np.mean(d)),
-            "wilcoxon_p": w_p, "sign_test_p": s_p}
+            "hodges_lehmann_s": hl, "wilcoxon_p": w_p, "sign_test_p": s_p}
 
 
-#: Significance level of the paired time comparison in :func:`target_verdict`.
+def paired_comparison(rows, key: str, time_limit_s: float, a: str = "gmra",
+                      b: str = "gmr") -> dict | None:
+    """Driver ``a`` vs driver ``b`` (default GMRa vs GMR) from the same starts (rows sharing
+    ``row[key]``), failures censored at the time limit.
+
+    The time fields are :func:`difference_tests` of ``t_a - t_b`` (starts where each was
+    faster, ties within :data:`TIE_S`, median / mean / Hodges-Lehmann difference, Wilcoxon
+    and sign tests). Success is compared on the same pairs: ``{a}_only_success`` /
+    ``{b}_only_success`` count the starts only one of them emptied, and ``mcnemar_p`` is
+    the exact McNemar test on those discordant pairs (1.0 when there are none). ``None``
+    when no start was run by both.
+    """
+    from scipy.stats import binomtest
+
+    pd = paired_differences(rows, key, time_limit_s, a, b)
+    if not pd:
+        return None
+    out = difference_tests([v[0] for v in pd.values()], a, b)
+    only_a = sum(1 for _, sa, sb in pd.values() if sa and not sb)
+    only_b = sum(1 for _, sa, sb in pd.values() if sb and not sa)
+    out.update({f"{a}_only_success": only_a, f"{b}_only_success": only_b,
+                "mcnemar_p": float(binomtest(only_a, only_a + only_b).pvalue)
+                if only_a + only_b else 1.0})
+    return out
+
+
+#: Significance level of the paired comparisons in :func:`target_verdict`.
 TARGET_ALPHA = 0.05
 #: Success rate the target asks of GMRa from random positions.
 TARGET_SUCCESS = 0.9
@@ -1028,52 +1074,71 @@ def target_verdict(success_random: dict, paired_random: dict | None) -> dict:
     """The issue's target, checked: GMRa empties the box from >= 90 % of the random
     positions and beats GMR there.
 
-    "Beats" is decided on success first: a higher success rate wins. At equal success it
-    is decided on the paired time to empty from the same starts: GMRa beats GMR when the
-    median paired difference is negative and the Wilcoxon signed-rank test rejects "no
-    difference" at :data:`TARGET_ALPHA` (two-sided); GMR beats GMRa in the mirror case;
-    otherwise the two tie. A one-seed lead that the test cannot tell from noise is a tie.
+    "Beats" is decided on the paired runs from the same starts, each test two-sided at
+    :data:`TARGET_ALPHA`: first on success (exact McNemar test on the starts only one
+    policy emptied; the one with more wins), else on the time to empty (Wilcoxon
+    signed-rank test, failures counted at the time limit; the sign of the Hodges-Lehmann
+    estimate says who is faster); otherwise the two tie. A lead that the tests cannot tell
+    from noise -- one start more emptied, or a few milliseconds -- is a tie.
     """
     g, b = success_random.get("gmra"), success_random.get("gmr")
-    if g is None or b is None:
+    if g is None or b is None or paired_random is None:
         return {"met": False, "comparison": "not run", "gmra_success_ok": False}
-    if g != b:
-        comp = "gmra" if g > b else "gmr"
-        basis = "success rate"
-    elif paired_random is None or paired_random["wilcoxon_p"] >= TARGET_ALPHA:
-        comp, basis = "tie", "paired time to empty"
-    else:
-        comp = "gmra" if paired_random["median_diff_s"] < 0 else "gmr"
+    p = paired_random
+    if p["mcnemar_p"] < TARGET_ALPHA:
+        comp = "gmra" if p["gmra_only_success"] > p["gmr_only_success"] else "gmr"
+        basis = "success (paired)"
+    elif p["wilcoxon_p"] < TARGET_ALPHA:
+        comp = "gmra" if p["hodges_lehmann_s"] < 0 else "gmr"
         basis = "paired time to empty"
+    else:
+        comp, basis = "tie", "paired success and time to empty"
     ok = bool(g >= TARGET_SUCCESS)
     return {"met": bool(ok and comp == "gmra"), "gmra_success_ok": ok, "comparison": comp,
             "decided_on": basis, "alpha": TARGET_ALPHA}
 
 
-def pool_reports(paths) -> dict:
-    """Pools the paired comparison over several evaluations (e.g. one per ``--seed``).
+#: The pairs :func:`pool_reports` compares: (first driver, second driver).
+POOL_PAIRS = (("gmra", "gmr"), ("gmra", "teacher"), ("gmr", "teacher"))
 
-    Each path is an evaluation directory or its ``report.json``. Runs are paired by
-    (report, start), so a start is never paired across seeds, and the pooled pairs go
-    through :func:`paired_comparison` (counts, median / mean difference, Wilcoxon and sign
-    tests). Returns ``{"per_report": [{path, seed, target, paired}], "pooled": {condition:
-    paired comparison}, "pooled_vs_teacher": {condition: {policy: comparison with the
-    teacher, None without teacher runs}}, "success_rate": {condition: {driver: pooled
-    rate}}}``.
+
+def pool_reports(paths) -> dict:
+    """Pools the paired comparisons over several evaluations (e.g. one per ``--seed``).
+
+    Each path is an evaluation directory or its ``report.json`` (each report once). Every
+    comparison is recomputed from the reports' trial rows, so reports written before a
+    field was added pool too. For each condition and each pair of :data:`POOL_PAIRS`:
+
+    * ``per_report``: :func:`paired_comparison` within each report;
+    * ``pooled``: all reports' pairs together, paired by (report, start) -- a start is
+      never paired across reports. The tests then treat every pair as independent;
+    * ``per_start``: the evaluations share their start positions (the seed changes the
+      demonstrations, the models and the noise, not the starts), so the pairs from one
+      start are not independent draws. Here each start's difference is averaged over the
+      reports first and :func:`difference_tests` runs on those means (one per start).
+
+    Returns ``{"reports": [{path, seed, target, n_teacher_runs}], "per_report": {pair:
+    {condition: [comparison per report]}}, "pooled": {pair: {condition: comparison}},
+    "per_start": {pair: {condition: tests}}, "success_rate": {condition: {driver: pooled
+    rate}}}`` with pair keys like ``"gmra-gmr"``; a comparison is ``None`` where no report
+    has both drivers (e.g. no teacher runs), and ``n_reports`` in it says how many did.
 
     Raises:
         FileNotFoundError: a path has no ``report.json``.
-        ValueError: a report is not a ``container_emptying`` evaluation.
+        ValueError: a report is not a ``container_emptying`` evaluation, is given twice,
+            or has another time limit than the first.
     """
     import json
 
-    per, rows = [], {c: [] for c in _PAIR_KEYS}
-    lim = None
-    for n, path in enumerate(paths):
+    reports, seen, lim = [], set(), None
+    for path in paths:
         f = Path(path)
         f = f / "report.json" if f.is_dir() else f
         if not f.is_file():
             raise FileNotFoundError(f"no evaluation report at {f}")
+        if f.resolve() in seen:
+            raise ValueError(f"{f} is given twice")
+        seen.add(f.resolve())
         rep = json.loads(f.read_text())
         m = rep.get("metrics", {})
         if rep.get("scenario") != NAME or "trials_random" not in m:
@@ -1081,16 +1146,39 @@ def pool_reports(paths) -> dict:
         lim = float(m["time_limit_s"]) if lim is None else lim
         if float(m["time_limit_s"]) != lim:
             raise ValueError(f"{f}: time limit {m['time_limit_s']} s differs from {lim} s")
-        per.append({"path": str(f), "seed": rep.get("seed"), "target": m.get("target"),
-                    "paired": m.get("paired_time_to_empty")})
+        reports.append((f, rep, m))
+    out = {"reports": [], "per_report": {}, "pooled": {}, "per_start": {},
+           "success_rate": {}}
+    for f, rep, m in reports:
+        out["reports"].append({
+            "path": str(f), "seed": rep.get("seed"), "target": m.get("target"),
+            "n_teacher_runs": sum(r["driver"] == "teacher" for c in _PAIR_KEYS
+                                  for r in m.get(f"trials_{c}", []))})
+    for a, b in POOL_PAIRS:
+        name = f"{a}-{b}"
+        per, pooled, per_start = {}, {}, {}
         for c, key in _PAIR_KEYS.items():
-            rows[c] += [{**r, "_pair": (n, r[key])} for r in m.get(f"trials_{c}", [])]
-    return {"per_report": per,
-            "pooled": {c: paired_comparison(r, "_pair", lim) for c, r in rows.items()},
-            "pooled_vs_teacher": {c: {p: paired_comparison(r, "_pair", lim, p, "teacher")
-                                      for p in ("gmra", "gmr")} for c, r in rows.items()},
-            "success_rate": {c: {d: _rate(r, d) for d in ("gmra", "gmr", "teacher")}
-                             for c, r in rows.items()}}
+            runs = [m.get(f"trials_{c}", []) for _, _, m in reports]
+            per[c] = [paired_comparison(r, key, lim, a, b) for r in runs]
+            tagged = [{**r, "_pair": (n, r[key])} for n, rs in enumerate(runs) for r in rs]
+            pooled[c] = paired_comparison(tagged, "_pair", lim, a, b)
+            by_start = {}
+            for rs in runs:
+                for k, (d, _, _) in paired_differences(rs, key, lim, a, b).items():
+                    by_start.setdefault(k, []).append(d)
+            per_start[c] = (None if not by_start else
+                            {**difference_tests([np.mean(v) for v in by_start.values()], a, b),
+                             "n_starts": len(by_start)})
+            n_rep = sum(p is not None for p in per[c])
+            for res in (pooled[c], per_start[c]):
+                if res is not None:
+                    res["n_reports"] = n_rep
+        out["per_report"][name], out["pooled"][name] = per, pooled
+        out["per_start"][name] = per_start
+    for c in _PAIR_KEYS:
+        rows = [r for _, _, m in reports for r in m.get(f"trials_{c}", [])]
+        out["success_rate"][c] = {d: _rate(rows, d) for d in ("gmra", "gmr", "teacher")}
+    return out
 
 
 def evaluate(config: Config, models: ContainerModels, ctx):
@@ -1305,7 +1393,7 @@ Policy tick (online forward + eq. (8)): {m['policy_step_us']:.1f} µs; GMR tick
 
 
 def _pool_main(argv: list[str]) -> int:
-    """``python scenarios/container_emptying.py pool DIR [DIR ...]``: pooled paired table."""
+    """``python scenarios/container_emptying.py pool DIR [DIR ...]``: pooled paired tables."""
     if not argv:
         print("usage: container_emptying.py pool EVAL_DIR [EVAL_DIR ...]", file=sys.stderr)
         return 2
@@ -1314,21 +1402,26 @@ def _pool_main(argv: list[str]) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(str(exc), file=sys.stderr)
         return 2
-    print("| report | seed | condition | pair | first / second faster / ties | "
-          "median Δt (s) | Wilcoxon p | verdict |")
-    print("|---|---|---|---|---|---|---|---|")
-    rows = [(r["path"], r["seed"], c, p, "gmra", "gmr",
-             (r["target"] or {}).get("comparison", "—") if c == "random" else "")
-            for r in res["per_report"] for c, p in (r["paired"] or {}).items()]
-    rows += [("pooled", "", c, p, "gmra", "gmr", "") for c, p in res["pooled"].items()]
-    rows += [("pooled", "", c, cmp_[pol], pol, "teacher", "")
-             for c, cmp_ in res["pooled_vs_teacher"].items() for pol in ("gmra", "gmr")]
-    for path, seed, c, p, a, b, verdict in rows:
-        if p is None:
-            continue
-        print(f"| {path} | {seed} | {c} | {a} − {b} | {p[f'{a}_faster']} / {p[f'{b}_faster']} "
-              f"/ {p['ties']} | {p['median_diff_s']:+.3f} | {p['wilcoxon_p']:.3g} | "
-              f"{verdict} |")
+    print("| pair | condition | over | first / second faster / ties | median Δt (s) | "
+          "Hodges-Lehmann (s) | Wilcoxon p | sign p | verdict |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for a, b in POOL_PAIRS:
+        name = f"{a}-{b}"
+        for c in _PAIR_KEYS:
+            lines = [(f"seed {r['seed']}", p,
+                      (r["target"] or {}).get("comparison", "—")
+                      if (a, b, c) == ("gmra", "gmr", "random") else "")
+                     for r, p in zip(res["reports"], res["per_report"][name][c], strict=True)]
+            pooled, per_start = res["pooled"][name][c], res["per_start"][name][c]
+            lines.append(("all pairs", pooled, ""))
+            lines.append((f"per start ({(per_start or {}).get('n_starts', 0)})", per_start, ""))
+            for over, p, verdict in lines:
+                if p is None:
+                    continue
+                print(f"| {a} − {b} | {c} | {over} | {p[f'{a}_faster']} / {p[f'{b}_faster']} "
+                      f"/ {p['ties']} | {p['median_diff_s']:+.3f} | "
+                      f"{p['hodges_lehmann_s']:+.3f} | {p['wilcoxon_p']:.2g} | "
+                      f"{p['sign_test_p']:.2g} | {verdict} |")
     return 0
 
 

@@ -603,6 +603,8 @@ def test_centre_starts_lie_in_the_derived_disc_and_are_seeded():
         assert not np.any(np.all(np.isclose(xy[:40], rebuilt), axis=1)), j
     with pytest.raises(ValueError, match="n_centre"):
         ce.Config(n_centre=-1)
+    with pytest.raises(ValueError, match="repeat"):
+        ce.Config(trained_closed_loop=(3, 3))
 
 
 def test_time_quantiles_and_paired_comparison_count_failures_at_the_limit():
@@ -632,11 +634,15 @@ def test_time_quantiles_and_paired_comparison_count_failures_at_the_limit():
     assert ce.paired_comparison(rows, "k", 10.0, "gmra", "teacher") is None
 
 
-def _pairs(diffs):
+def _pairs(diffs, fail_a=(), fail_b=()):
+    """GMRa / GMR rows per start: GMR empties in 2 s, GMRa in 2 s + diff; a start in
+    ``fail_a`` / ``fail_b`` is a failure of that policy."""
     rows = []
     for i, d in enumerate(diffs):
-        rows.append({"driver": "gmra", "k": i, "success": True, "time_to_empty_s": 2.0 + d})
-        rows.append({"driver": "gmr", "k": i, "success": True, "time_to_empty_s": 2.0})
+        rows.append({"driver": "gmra", "k": i, "success": i not in fail_a,
+                     "time_to_empty_s": None if i in fail_a else 2.0 + d})
+        rows.append({"driver": "gmr", "k": i, "success": i not in fail_b,
+                     "time_to_empty_s": None if i in fail_b else 2.0})
     return rows
 
 
@@ -645,35 +651,58 @@ def test_paired_tests_and_the_target_verdict():
     p = ce.paired_comparison(_pairs(-0.01 * np.arange(1, 11)), "k", 30.0)
     assert p["wilcoxon_p"] == pytest.approx(2 / 1024)
     assert p["sign_test_p"] == pytest.approx(2 / 1024)
+    # Hodges-Lehmann: median of the 55 Walsh averages of -0.01..-0.10 = -0.055.
+    assert p["hodges_lehmann_s"] == pytest.approx(-0.055)
+    assert (p["gmra_only_success"], p["gmr_only_success"], p["mcnemar_p"]) == (0, 0, 1.0)
     v = ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, p)
     assert v["met"] and v["comparison"] == "gmra" and v["decided_on"] == "paired time to empty"
     # The mirror image: GMR faster everywhere.
     q = ce.paired_comparison(_pairs(0.01 * np.arange(1, 11)), "k", 30.0)
     v = ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, q)
     assert not v["met"] and v["comparison"] == "gmr"
+    # The direction comes from the tested (untied) pairs: ten GMRa wins of 10-100 ms and
+    # eleven ties of +0.5 ms put the all-pairs median inside the tie band (+0.0005 s).
+    mixed = ce.paired_comparison(_pairs([*(-0.01 * np.arange(1, 11)), *[5e-4] * 11]), "k",
+                                 30.0)
+    assert mixed["median_diff_s"] > 0 and mixed["ties"] == 11
+    assert ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, mixed)["comparison"] == "gmra"
     # All ties: no test can reject; a tie is not a win.
     t = ce.paired_comparison(_pairs(np.zeros(5)), "k", 30.0)
-    assert (t["ties"], t["wilcoxon_p"], t["sign_test_p"]) == (5, 1.0, 1.0)
+    assert (t["ties"], t["wilcoxon_p"], t["sign_test_p"], t["hodges_lehmann_s"]) == \
+        (5, 1.0, 1.0, 0.0)
     assert ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, t)["comparison"] == "tie"
     # A GMRa lead of 3 of 4 starts is not significant: a tie.
     few = ce.paired_comparison(_pairs([-0.1, -0.2, -0.3, 0.05]), "k", 30.0)
     assert few["wilcoxon_p"] > 0.05
     assert ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, few)["comparison"] == "tie"
-    # Success decides first, whatever the times say; >= 90 % is needed as well.
-    assert ce.target_verdict({"gmra": 0.95, "gmr": 0.8}, q)["met"]
+    # Success on the same starts: GMR fails at 8 of 10 where GMRa is slower but succeeds.
+    # Exact McNemar on 8 discordant pairs, all one way: p = 2 / 2^8; success decides.
+    s8 = ce.paired_comparison(_pairs(0.01 * np.arange(1, 11), fail_b=range(8)), "k", 30.0)
+    assert (s8["gmra_only_success"], s8["gmr_only_success"]) == (8, 0)
+    assert s8["mcnemar_p"] == pytest.approx(2 / 256)
+    v = ce.target_verdict({"gmra": 1.0, "gmr": 0.2}, s8)
+    assert v["met"] and v["decided_on"] == "success (paired)"
+    # One start more emptied is not a win by itself (McNemar p = 1); here the censored
+    # times (GMR's failure counts 30 s) do not reject either: a tie.
+    s1 = ce.paired_comparison(_pairs([0.05, -0.05, 0.02], fail_b=[0]), "k", 30.0)
+    assert s1["mcnemar_p"] == 1.0
+    assert ce.target_verdict({"gmra": 1.0, "gmr": 2 / 3}, s1)["comparison"] == "tie"
+    # >= 90 % is needed as well as the win.
     low = ce.target_verdict({"gmra": 0.85, "gmr": 0.5}, p)
     assert low["comparison"] == "gmra" and not low["met"] and not low["gmra_success_ok"]
-    assert ce.target_verdict({"gmra": 0.9, "gmr": 0.95}, p)["comparison"] == "gmr"
     assert not ce.target_verdict({"gmra": None, "gmr": None}, None)["met"]
+    assert ce.target_verdict({"gmra": 1.0, "gmr": 1.0}, None)["comparison"] == "not run"
 
 
-def _fake_report(path, seed, diffs, scenario=ce.NAME, limit=30.0):
+def _fake_report(path, seed, diffs, scenario=ce.NAME, limit=30.0, teacher=False):
     import json
 
     rows = [{**r, "random_index": r["k"]} for r in _pairs(diffs)]
+    if teacher:
+        rows += [{"driver": "teacher", "k": i, "random_index": i, "success": True,
+                  "time_to_empty_s": 1.0} for i in range(len(diffs))]
     m = {"time_limit_s": limit, "trials_random": rows, "trials_trained": [],
-         "trials_centre": [], "target": {"comparison": "tie"},
-         "paired_time_to_empty": {"random": ce.paired_comparison(rows, "k", limit)}}
+         "trials_centre": [], "target": {"comparison": "tie"}}
     path.mkdir()
     (path / "report.json").write_text(json.dumps({"scenario": scenario, "seed": seed,
                                                   "metrics": m}))
@@ -682,25 +711,51 @@ def _fake_report(path, seed, diffs, scenario=ce.NAME, limit=30.0):
 
 def test_pool_reports_pairs_within_each_report(tmp_path):
     # Both reports number their starts 0..n-1; pooling must not pair report 0's start k
-    # with report 1's start k (that would make 5 + 5 pairs of mixed runs, not 10).
+    # with report 1's start k (that would make 5 + 5 pairs of mixed runs, not 10). The
+    # reports carry no stored comparisons (as written before those fields): all are
+    # recomputed from the rows.
     a = _fake_report(tmp_path / "a", 0, -0.01 * np.arange(1, 6))
-    b = _fake_report(tmp_path / "b", 1, -0.01 * np.arange(6, 11))
+    b = _fake_report(tmp_path / "b", 1, -0.01 * np.arange(6, 11), teacher=True)
     res = ce.pool_reports([a, b / "report.json"])
-    p = res["pooled"]["random"]
-    assert (p["n_pairs"], p["gmra_faster"], p["gmr_faster"]) == (10, 10, 0)
+    p = res["pooled"]["gmra-gmr"]["random"]
+    assert (p["n_pairs"], p["gmra_faster"], p["gmr_faster"], p["n_reports"]) == (10, 10, 0, 2)
     assert p["wilcoxon_p"] == pytest.approx(2 / 1024)
-    assert res["pooled"]["centre"] is None
-    assert res["success_rate"]["random"] == {"gmra": 1.0, "gmr": 1.0, "teacher": None}
-    assert [r["seed"] for r in res["per_report"]] == [0, 1]
-    assert res["pooled_vs_teacher"]["random"] == {"gmra": None, "gmr": None}  # no teacher
+    # Per start: the same five starts in both reports, diffs averaged first:
+    # (-0.01 - 0.06) / 2 = -0.035, ..., (-0.05 - 0.10) / 2 = -0.075; median -0.055; five
+    # negatives -> p = 2 / 2^5.
+    ps = res["per_start"]["gmra-gmr"]["random"]
+    assert (ps["n_starts"], ps["n_pairs"], ps["gmra_faster"]) == (5, 5, 5)
+    assert ps["median_diff_s"] == pytest.approx(-0.055)
+    assert ps["wilcoxon_p"] == pytest.approx(2 / 32)
+    assert res["pooled"]["gmra-gmr"]["centre"] is None
+    assert [q["n_pairs"] for q in res["per_report"]["gmra-gmr"]["random"]] == [5, 5]
+    assert res["success_rate"]["random"] == {"gmra": 1.0, "gmr": 1.0, "teacher": 1.0}
+    assert [(r["seed"], r["n_teacher_runs"]) for r in res["reports"]] == [(0, 0), (1, 5)]
+    # Only report b has teacher runs: the teacher comparisons say so.
+    pt = res["pooled"]["gmr-teacher"]["random"]
+    assert (pt["n_pairs"], pt["teacher_faster"], pt["n_reports"]) == (5, 5, 1)
+    assert res["per_report"]["gmr-teacher"]["random"][0] is None
     with pytest.raises(FileNotFoundError, match="no evaluation report"):
         ce.pool_reports([tmp_path / "missing"])
+    with pytest.raises(ValueError, match="twice"):
+        ce.pool_reports([a, a / "report.json"])
     other = _fake_report(tmp_path / "c", 2, [0.1], scenario="collaborative_lifting")
     with pytest.raises(ValueError, match="not a container_emptying"):
         ce.pool_reports([other])
     slow = _fake_report(tmp_path / "d", 3, [0.1], limit=60.0)
     with pytest.raises(ValueError, match="time limit"):
         ce.pool_reports([a, slow])
+
+
+def test_pool_command_prints_the_tables_and_rejects_bad_input(tmp_path, capsys):
+    a = _fake_report(tmp_path / "a", 0, -0.01 * np.arange(1, 6), teacher=True)
+    assert ce._pool_main([str(a)]) == 0
+    out = capsys.readouterr().out
+    assert "| gmra − gmr | random | all pairs | 5 / 0 / 0 |" in out
+    assert "| gmra − teacher | random | seed 0 | 0 / 5 / 0 |" in out
+    assert ce._pool_main([]) == 2
+    assert ce._pool_main([str(tmp_path / "missing")]) == 2
+    assert "no evaluation report" in capsys.readouterr().err
 
 
 def test_quick_evaluation_reports_the_centre_condition(small_config, small_models, tmp_path):
