@@ -893,7 +893,7 @@ def figure_times(metrics: dict, path: Path, time_limit_s: float):
                 ax.plot([offs[k], 1 + offs[k]], [v["gmra"], v["gmr"]], color="0.7", lw=0.5,
                         zorder=0)
         ax.set_xticks(range(len(drivers)), [n.split(" ")[0] for _, n in drivers])
-        ax.set_title(f"{c} ({len(by)} starts)", fontsize=9)
+        ax.set_title(f"{c} ({len(by)} start{'' if len(by) == 1 else 's'})", fontsize=9)
         ax.set_ylim(bottom=0)
     axes[0][0].set_ylabel("time to empty (s)")
     axes[0][-1].legend(fontsize=7, loc="upper right")
