@@ -877,8 +877,7 @@ def figure_times(metrics: dict, path: Path, time_limit_s: float):
         rows = metrics[f"trials_{c}"]
         by = {}
         for r in rows:
-            t = r["time_to_empty_s"] if r["success"] else time_limit_s
-            by.setdefault(r[_PAIR_KEYS[c]], {})[r["driver"]] = t
+            by.setdefault(r[_PAIR_KEYS[c]], {})[r["driver"]] = _censored_time(r, time_limit_s)
         # one horizontal offset per start, shared by its dots and its pairing line
         offs = dict(zip(by, np.linspace(-0.15, 0.15, len(by)) if len(by) > 1 else [0.0],
                         strict=True))
@@ -1117,6 +1116,9 @@ def pool_reports(paths) -> dict:
       start are not independent draws. Here each start's difference is averaged over the
       reports first and :func:`difference_tests` runs on those means (one per start).
 
+    Each report's ``target`` is :func:`target_verdict` recomputed from its rows (not the
+    stored one, which older reports lack or decided under an earlier rule).
+
     Returns ``{"reports": [{path, seed, target, n_teacher_runs}], "per_report": {pair:
     {condition: [comparison per report]}}, "pooled": {pair: {condition: comparison}},
     "per_start": {pair: {condition: tests}}, "success_rate": {condition: {driver: pooled
@@ -1150,8 +1152,11 @@ def pool_reports(paths) -> dict:
     out = {"reports": [], "per_report": {}, "pooled": {}, "per_start": {},
            "success_rate": {}}
     for f, rep, m in reports:
+        rr = m["trials_random"]
         out["reports"].append({
-            "path": str(f), "seed": rep.get("seed"), "target": m.get("target"),
+            "path": str(f), "seed": rep.get("seed"),
+            "target": target_verdict({d: _rate(rr, d) for d in ("gmra", "gmr")},
+                                     paired_comparison(rr, _PAIR_KEYS["random"], lim)),
             "n_teacher_runs": sum(r["driver"] == "teacher" for c in _PAIR_KEYS
                                   for r in m.get(f"trials_{c}", []))})
     for a, b in POOL_PAIRS:
@@ -1197,8 +1202,8 @@ def evaluate(config: Config, models: ContainerModels, ctx):
     tr = [r for o in trained if o.ok for r in o.metrics["runs"]]
     rr = [r for o in rand if o.ok for r in o.metrics["runs"]]
     cr = [r for o in centre if o.ok for r in o.metrics["runs"]]
-    conds = {"trained": (tr, "position_id"), "random": (rr, "random_index"),
-             "centre": (cr, "centre_index")}
+    conds = {c: (rows, _PAIR_KEYS[c])
+             for c, rows in (("trained", tr), ("random", rr), ("centre", cr))}
     lim = config.time_limit_s
     drivers = ("gmra", "gmr") + (("teacher",) if config.teacher_reference else ())
     steps = policy_step_us(models)
@@ -1385,7 +1390,8 @@ torque m g r is within {cd['k_sigma']:.0f} noise standard deviations
 
 {teacher}
 Target (GMRa ≥ {100 * TARGET_SUCCESS:.0f} % from random positions and beats GMR there; on
-success, else on the paired times at p < {TARGET_ALPHA}): **{target}**.
+the paired runs at p < {TARGET_ALPHA}: success by McNemar, else time by Wilcoxon):
+**{target}**.
 
 Policy tick (online forward + eq. (8)): {m['policy_step_us']:.1f} µs; GMR tick
 {m['gmr_step_us']:.1f} µs. Closed-loop real-time factor {rtf}.
@@ -1408,8 +1414,7 @@ def _pool_main(argv: list[str]) -> int:
     for a, b in POOL_PAIRS:
         name = f"{a}-{b}"
         for c in _PAIR_KEYS:
-            lines = [(f"seed {r['seed']}", p,
-                      (r["target"] or {}).get("comparison", "—")
+            lines = [(f"seed {r['seed']}", p, r["target"]["comparison"]
                       if (a, b, c) == ("gmra", "gmr", "random") else "")
                      for r, p in zip(res["reports"], res["per_report"][name][c], strict=True)]
             pooled, per_start = res["pooled"][name][c], res["per_start"][name][c]

@@ -702,7 +702,7 @@ def _fake_report(path, seed, diffs, scenario=ce.NAME, limit=30.0, teacher=False)
         rows += [{"driver": "teacher", "k": i, "random_index": i, "success": True,
                   "time_to_empty_s": 1.0} for i in range(len(diffs))]
     m = {"time_limit_s": limit, "trials_random": rows, "trials_trained": [],
-         "trials_centre": [], "target": {"comparison": "tie"}}
+         "trials_centre": [], "target": {"comparison": "stale"}}
     path.mkdir()
     (path / "report.json").write_text(json.dumps({"scenario": scenario, "seed": seed,
                                                   "metrics": m}))
@@ -731,6 +731,9 @@ def test_pool_reports_pairs_within_each_report(tmp_path):
     assert [q["n_pairs"] for q in res["per_report"]["gmra-gmr"]["random"]] == [5, 5]
     assert res["success_rate"]["random"] == {"gmra": 1.0, "gmr": 1.0, "teacher": 1.0}
     assert [(r["seed"], r["n_teacher_runs"]) for r in res["reports"]] == [(0, 0), (1, 5)]
+    # The verdict is recomputed from the rows, not read back: five GMRa wins of five give
+    # Wilcoxon p = 2 / 32 > 0.05, a tie.
+    assert [r["target"]["comparison"] for r in res["reports"]] == ["tie", "tie"]
     # Only report b has teacher runs: the teacher comparisons say so.
     pt = res["pooled"]["gmr-teacher"]["random"]
     assert (pt["n_pairs"], pt["teacher_faster"], pt["n_reports"]) == (5, 5, 1)
