@@ -1,0 +1,1 @@
+"""Sensors as Drake systems: force/torque, wrist force, skeleton tracker, object detector."""

@@ -1,0 +1,1 @@
+"""Signal conditioning systems: filters, mass compensation, integrators, feed-forward."""

@@ -1,0 +1,1 @@
+"""``Make...Station`` builders: plant + sensors (+ partners) in one Diagram with named ports."""
