@@ -314,6 +314,14 @@ class ConditionalMixture:
         log_p = self.log_weights + self.log_marginal(x_in)
         return np.exp(log_p - logsumexp(log_p, axis=-1, keepdims=True))
 
+    def weights_from_log_marginal(self, log_m) -> np.ndarray:
+        """Per-tick fast path of :meth:`responsibilities` for one sample whose
+        ``log_marginal`` (e.g. from :meth:`single_terms`) is already known: ``(K,)``
+        weights ``h_k ∝ pi_k exp(log_m_k)``, computed shifted by their maximum."""
+        lp = self.log_weights + log_m
+        w = np.exp(lp - lp.max())
+        return w / w.sum()
+
     def predict(self, x_in, weights=None) -> tuple[np.ndarray, np.ndarray]:
         """Mixture conditional mean and covariance, eqs. (C2b) and (C2c).
 
@@ -376,3 +384,14 @@ class ConditionalMixture:
         if np.any(h < 0) or np.any(np.abs(h.sum(axis=-1) - 1.0) > 1e-6):
             raise ValueError("weights must be non-negative and sum to 1 (per sample)")
         return h
+
+
+def bhattacharyya_coefficient(mu1, cov1, mu2, cov2) -> float:
+    """Overlap ``BC = exp(-D_B)`` in ``[0, 1]`` of two Gaussians (1 = identical)."""
+    m1, m2 = np.asarray(mu1, dtype=float), np.asarray(mu2, dtype=float)
+    c1, c2 = np.atleast_2d(cov1).astype(float), np.atleast_2d(cov2).astype(float)
+    c = 0.5 * (c1 + c2)
+    diff = m1 - m2
+    d_b = 0.125 * diff @ np.linalg.solve(c, diff) + 0.5 * np.log(
+        np.linalg.det(c) / np.sqrt(np.linalg.det(c1) * np.linalg.det(c2)))
+    return float(np.exp(-d_b))

@@ -1,0 +1,1 @@
+"""Features computed from raw signals: skeleton angles, object states, mutual information."""
