@@ -4,18 +4,21 @@ Commands::
 
     lfd-drake list
     lfd-drake run SCENARIO [--seed N] [--out DIR] [--no-record] [--quick]
+                           [--config FILE.yaml] [--set KEY=VALUE ...]
     lfd-drake evaluate SCENARIO [--trials N] [--jobs J] [--scheduler tcp://HOST:PORT]
                                 [--seed N] [--out DIR] [--quick]
+                                [--config FILE.yaml] [--set KEY=VALUE ...]
     lfd-drake demo [--out DIR] [--seed N]
+    lfd-drake pool REPORT.json ... [--out FILE.json]
+    lfd-drake report REPORT.json|DIR ... [--out FILE.md]
 
-A scenario is a module of :mod:`lfd_drake.scenarios` exposing ``NAME``, ``SUMMARY``,
-``DEFAULT_TRIALS``, ``QUICK_TRIALS``, a ``Config`` dataclass with a ``quick()`` classmethod,
-``teach(config, seed, progress)``, ``run_episode(config, models, seed, out_dir, record)`` and
-``evaluate(config, models, ctx)``. Every scenario file is also a script
-(``python scenarios/NAME.py run --help``) through :func:`scenario_main`.
+A scenario is a package of :mod:`lfd_drake.scenarios` following the contract of
+:class:`lfd_drake.scenario.Scenario`; its configuration is resolved by
+:func:`lfd_drake.scenario.load_config` (defaults, ``--quick``, ``--config``, ``--set``).
+Every scenario is also a script (``python -m lfd_drake.scenarios.NAME run --help``).
 
-Usage errors (unknown scenario, bad option, unwritable output directory) print one line
-and exit with status 2.
+Usage errors (unknown scenario, bad option or configuration key, unwritable output
+directory) print one line and exit with status 2.
 """
 
 from __future__ import annotations
@@ -61,8 +64,15 @@ def load_scenario(name: str) -> ModuleType:
     return importlib.import_module(f"lfd_drake.scenarios.{name}")
 
 
-def _config(module: ModuleType, quick: bool):
-    return module.Config.quick() if quick else module.Config()
+def resolve_config(module: ModuleType, quick: bool = False, config_file: str | None = None,
+                   overrides=()):
+    """:func:`lfd_drake.scenario.load_config`, with a :class:`UsageError` on a bad key/value."""
+    from lfd_drake.scenario import ConfigError, load_config
+
+    try:
+        return load_config(module, quick=quick, config_file=config_file, overrides=overrides)
+    except ConfigError as exc:
+        raise UsageError(f"lfd-drake: {exc}") from None
 
 
 def _out_dir(arg: str | None, default: str) -> Path:
@@ -79,11 +89,15 @@ def _out_dir(arg: str | None, default: str) -> Path:
 
 
 def run_scenario(module: ModuleType, *, seed: int = 0, out: Path, record: bool = True,
-                 quick: bool = False, progress: bool = True) -> dict:
-    """Teaches and runs one episode of ``module``; writes ``metrics.json``. Returns its doc."""
+                 quick: bool = False, progress: bool = True, config=None) -> dict:
+    """Teaches and runs one episode of ``module``; writes ``metrics.json``. Returns its doc.
+
+    ``config`` (resolved) overrides the default / quick configuration.
+    """
     from lfd_drake.eval.report import envelope, write_json
 
-    config = _config(module, quick)
+    if config is None:
+        config = resolve_config(module, quick)
     start = time.perf_counter()
     models = module.teach(config, seed, progress=progress)
     metrics = module.run_episode(config, models, seed, out, record)
@@ -95,11 +109,12 @@ def run_scenario(module: ModuleType, *, seed: int = 0, out: Path, record: bool =
 
 def evaluate_scenario(module: ModuleType, *, seed: int = 0, out: Path, trials: int | None = None,
                       jobs: int = 1, scheduler: str | None = None, quick: bool = False,
-                      progress: bool = True) -> dict:
+                      progress: bool = True, config=None) -> dict:
     """Runs the experiment protocol of ``module``; writes ``report.json`` and ``report.md``."""
     from lfd_drake.eval.report import EvalContext, write_report
 
-    config = _config(module, quick)
+    if config is None:
+        config = resolve_config(module, quick)
     if trials is None:
         trials = module.QUICK_TRIALS if quick else module.DEFAULT_TRIALS
     start = time.perf_counter()
@@ -188,6 +203,15 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", help="output directory (default runs/SCENARIO/seedN)")
     p.add_argument("--no-record", action="store_true", help="skip the Meshcat recording")
     p.add_argument("--quick", action="store_true", help="the short variant used by tests")
+    _add_config_options(p)
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE.yaml",
+                   help="YAML overrides of the scenario's Config (applied after --quick)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
+                   help="override one field, dotted for nested ones (repeatable), "
+                        "e.g. --set trial_duration_s=4.0")
 
 
 def _add_eval_options(p: argparse.ArgumentParser) -> None:
@@ -201,6 +225,7 @@ def _add_eval_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR",
                    help="output directory (default runs/SCENARIO/eval-seedN)")
     p.add_argument("--quick", action="store_true", help="the short variant used by tests")
+    _add_config_options(p)
 
 
 def _positive(text: str) -> int:
@@ -243,6 +268,18 @@ def build_parser() -> argparse.ArgumentParser:
                                    "DIR/index.html linking them.")
     p.add_argument("--out", metavar="DIR", default="runs/demo", help="default runs/demo")
     p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    p = sub.add_parser("pool", help="pool several evaluations of one scenario",
+                       description="Pool the report.json files of several evaluations (e.g. "
+                                   "seeds) of one scenario with the scenario's own pooling; "
+                                   "prints and optionally writes the pooled comparison.")
+    p.add_argument("reports", nargs="+", metavar="REPORT.json")
+    p.add_argument("--out", metavar="FILE.json", help="also write the pooled result here")
+    p = sub.add_parser("report", help="measured tables (docs/results) from report.json files",
+                       description="Render the scenario's tables from one or more report.json "
+                                   "files (or directories holding one), each stamped with the "
+                                   "command, commit and date that produced it.")
+    p.add_argument("reports", nargs="+", metavar="REPORT.json|DIR")
+    p.add_argument("--out", metavar="FILE.md", help="write here instead of printing")
     return parser
 
 
@@ -257,6 +294,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "demo":
             demo(_out_dir(args.out, "runs/demo"), seed=_seed_ok(args.seed))
             return 0
+        if args.command == "pool":
+            return _pool(args)
+        if args.command == "report":
+            return _report(args)
         return _dispatch(load_scenario(args.scenario), args)
     except UsageError as exc:
         print(str(exc), file=sys.stderr)
@@ -266,26 +307,79 @@ def main(argv: list[str] | None = None) -> int:
 def _dispatch(module: ModuleType, args: argparse.Namespace) -> int:
     """Runs ``run`` or ``evaluate`` for ``module`` with parsed options."""
     seed = _seed_ok(args.seed)
+    if args.out is not None and not args.out.strip():
+        raise UsageError("lfd-drake: --out must not be empty")
+    config = resolve_config(module, args.quick, args.config, args.sets)  # before any output
     if args.command == "run":
         out = _out_dir(args.out, f"runs/{module.NAME}/seed{seed}")
         doc = run_scenario(module, seed=seed, out=out, record=not args.no_record,
-                           quick=args.quick)
+                           quick=args.quick, config=config)
     else:
         out = _out_dir(args.out, f"runs/{module.NAME}/eval-seed{seed}")
         doc = evaluate_scenario(module, seed=seed, out=out, trials=args.trials,
-                                jobs=args.jobs, scheduler=args.scheduler, quick=args.quick)
+                                jobs=args.jobs, scheduler=args.scheduler, quick=args.quick,
+                                config=config)
     print(json.dumps(doc["metrics"], indent=2)[:4000])
     print(f"wrote {out}")
     return 0
 
 
-def scenario_main(module: ModuleType, argv: list[str] | None = None) -> int:
-    """Makes a scenario file a script: ``python scenarios/NAME.py {run,evaluate} [options]``.
+def _report_paths(items: list[str]) -> list[Path]:
+    paths = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            path = path / "report.json"
+        if not path.is_file():
+            raise UsageError(f"lfd-drake: no report.json at {str(path)!r}")
+        paths.append(path)
+    return paths
+
+
+def _report(args: argparse.Namespace) -> int:
+    """``lfd-drake report``: the scenario's markdown for each report, stamped."""
+    from lfd_drake.eval.report import render_results
+
+    paths = _report_paths(args.reports)
+    try:
+        text = render_results(paths, load_scenario)
+    except ValueError as exc:
+        raise UsageError(f"lfd-drake: {exc}") from None
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+        print(f"wrote {out}")
+    else:
+        print(text)
+    return 0
+
+
+def _pool(args: argparse.Namespace) -> int:
+    """``lfd-drake pool``: the scenario's pooled comparison over several reports."""
+    from lfd_drake.eval.pool import pool_reports
+
+    paths = _report_paths(args.reports)
+    try:
+        pooled = pool_reports(paths)
+    except ValueError as exc:
+        raise UsageError(f"lfd-drake: {exc}") from None
+    text = json.dumps(pooled, indent=2)
+    print(text)
+    if args.out:
+        Path(args.out).write_text(text + "\n", encoding="utf-8")
+        print(f"wrote {args.out}")
+    return 0
+
+
+def script_main(module: ModuleType, argv: list[str] | None = None) -> int:
+    """Makes a scenario a script: ``python -m lfd_drake.scenarios.NAME {run,evaluate} ...``.
 
     The options are those of ``lfd-drake run`` / ``lfd-drake evaluate``; the module passed in
-    is the one that runs, so an edited copy of a scenario file runs its own code.
+    is the one that runs, so an edited copy of a scenario runs its own code.
     """
-    prog = Path(getattr(module, "__file__", module.NAME)).name
+    prog = module.__name__ if module.__name__ != "__main__" else \
+        Path(getattr(module, "__file__", "scenario")).parent.name
     parser = _Parser(prog=prog, description=f"{module.NAME}: {module.SUMMARY}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=_Parser)
@@ -296,6 +390,9 @@ def scenario_main(module: ModuleType, argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_USAGE
+
+
+scenario_main = script_main  # the name scenario files used before lfd_drake.scenario
 
 
 if __name__ == "__main__":  # pragma: no cover

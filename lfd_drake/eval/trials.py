@@ -73,7 +73,7 @@ def run_one(fn: TrialFn, config: Any, models: Any, trial_id: int, seed: int) -> 
 
 def run_trials(fn: TrialFn, config: Any, n_trials: int, seed: int, *, models: Any = None,
                jobs: int = 1, scheduler: str | None = None, progress: bool = True,
-               desc: str = "trials") -> list[TrialOutcome]:
+               desc: str = "trials", batch: str | None = None) -> list[TrialOutcome]:
     """Runs ``n_trials`` independent trials and returns their outcomes sorted by trial id.
 
     Args:
@@ -86,12 +86,20 @@ def run_trials(fn: TrialFn, config: Any, n_trials: int, seed: int, *, models: An
         scheduler: Dask scheduler address (``tcp://host:port``); overrides ``jobs``.
         progress: Show a tqdm bar.
         desc: Label of the bar.
+        batch: Name of the batch: trial ``i`` runs with
+            :func:`lfd_drake.seeds.trial_seed` ``(seed, batch, i)``. ``None`` keeps the
+            unnamed derivation ``trial_seed(seed, i)`` of earlier releases.
     """
     if n_trials < 1:
         raise ValueError(f"n_trials must be >= 1, got {n_trials}")
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
-    seeds = [trial_seed(seed, i) for i in range(n_trials)]
+    if batch is None:
+        seeds = [trial_seed(seed, i) for i in range(n_trials)]
+    else:
+        from lfd_drake.seeds import trial_seed as named_trial_seed
+
+        seeds = [named_trial_seed(seed, batch, i) for i in range(n_trials)]
     bar = tqdm(total=n_trials, desc=desc, disable=not progress, leave=False)
     outcomes: list[TrialOutcome] = []
     try:
