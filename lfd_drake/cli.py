@@ -29,22 +29,25 @@ import importlib
 import json
 import pkgutil
 import sys
-import time
 from pathlib import Path
 from types import ModuleType
 
 from lfd_drake import __version__
-
-EXIT_USAGE = 2
-
-
-class UsageError(Exception):
-    """A user mistake reported as one line with exit status 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one readable line, status 2
-        raise UsageError(f"{self.prog}: {message}")
+from lfd_drake.scenario import (  # noqa: F401 - the running machinery, re-exported
+    EXIT_USAGE,
+    UsageError,
+    _add_eval_options,
+    _add_run_options,
+    _dispatch,
+    _out_dir,
+    _Parser,
+    _seed_ok,
+    evaluate_scenario,
+    resolve_config,
+    run_scenario,
+    scenario_main,
+    script_main,
+)
 
 
 # --------------------------------------------------------------------------- scenarios
@@ -62,69 +65,6 @@ def load_scenario(name: str) -> ModuleType:
     if name not in names:
         raise UsageError(f"lfd-drake: unknown scenario {name!r}; known: {', '.join(names)}")
     return importlib.import_module(f"lfd_drake.scenarios.{name}")
-
-
-def resolve_config(module: ModuleType, quick: bool = False, config_file: str | None = None,
-                   overrides=()):
-    """:func:`lfd_drake.scenario.load_config`, with a :class:`UsageError` on a bad key/value."""
-    from lfd_drake.scenario import ConfigError, load_config
-
-    try:
-        return load_config(module, quick=quick, config_file=config_file, overrides=overrides)
-    except ConfigError as exc:
-        raise UsageError(f"lfd-drake: {exc}") from None
-
-
-def _out_dir(arg: str | None, default: str) -> Path:
-    path = Path(arg if arg else default)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / ".lfd_drake_write_test"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise UsageError(f"lfd-drake: cannot write to output directory {str(path)!r}: "
-                         f"{exc.strerror or exc}") from exc
-    return path
-
-
-def run_scenario(module: ModuleType, *, seed: int = 0, out: Path, record: bool = True,
-                 quick: bool = False, progress: bool = True, config=None) -> dict:
-    """Teaches and runs one episode of ``module``; writes ``metrics.json``. Returns its doc.
-
-    ``config`` (resolved) overrides the default / quick configuration.
-    """
-    from lfd_drake.eval.report import envelope, write_json
-
-    if config is None:
-        config = resolve_config(module, quick)
-    start = time.perf_counter()
-    models = module.teach(config, seed, progress=progress)
-    metrics = module.run_episode(config, models, seed, out, record)
-    doc = envelope(module.NAME, seed, config, metrics, time.perf_counter() - start,
-                   quick=quick, recording="recording.html" if record else None)
-    write_json(out / "metrics.json", doc)
-    return doc
-
-
-def evaluate_scenario(module: ModuleType, *, seed: int = 0, out: Path, trials: int | None = None,
-                      jobs: int = 1, scheduler: str | None = None, quick: bool = False,
-                      progress: bool = True, config=None) -> dict:
-    """Runs the experiment protocol of ``module``; writes ``report.json`` and ``report.md``."""
-    from lfd_drake.eval.report import EvalContext, write_report
-
-    if config is None:
-        config = resolve_config(module, quick)
-    if trials is None:
-        trials = module.QUICK_TRIALS if quick else module.DEFAULT_TRIALS
-    start = time.perf_counter()
-    models = module.teach(config, seed, progress=progress)
-    ctx = EvalContext(seed=seed, n_trials=trials, out_dir=out, jobs=jobs, scheduler=scheduler,
-                      progress=progress)
-    report = module.evaluate(config, models, ctx)
-    json_path, _ = write_report(out, module.NAME, seed, config, report,
-                                time.perf_counter() - start)
-    return json.loads(json_path.read_text())
 
 
 def demo(out: Path, seed: int = 0, progress: bool = True) -> Path:
@@ -197,53 +137,6 @@ def _index_html(rows, seed, out: Path) -> str:
             "Animations panel.</p>" + "".join(items) + "</body></html>\n")
 
 
-# --------------------------------------------------------------------------- parsers
-def _add_run_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
-    p.add_argument("--out", metavar="DIR", help="output directory (default runs/SCENARIO/seedN)")
-    p.add_argument("--no-record", action="store_true", help="skip the Meshcat recording")
-    p.add_argument("--quick", action="store_true", help="the short variant used by tests")
-    _add_config_options(p)
-
-
-def _add_config_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="FILE.yaml",
-                   help="YAML overrides of the scenario's Config (applied after --quick)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
-                   help="override one field, dotted for nested ones (repeatable), "
-                        "e.g. --set trial_duration_s=4.0")
-
-
-def _add_eval_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--trials", type=_positive, metavar="N",
-                   help="number of trials (default: the scenario's protocol)")
-    p.add_argument("--jobs", type=_positive, default=1, metavar="J",
-                   help="local worker processes (default 1)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                   help="run trials on this Dask scheduler instead of local processes")
-    p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
-    p.add_argument("--out", metavar="DIR",
-                   help="output directory (default runs/SCENARIO/eval-seedN)")
-    p.add_argument("--quick", action="store_true", help="the short variant used by tests")
-    _add_config_options(p)
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
-
-
-def _seed_ok(seed: int) -> int:
-    if seed < 0:
-        raise UsageError(f"lfd-drake: --seed must be >= 0, got {seed}")
-    return seed
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="lfd-drake",
                      description="Learning cooperative human-robot tasks from demonstration, "
@@ -304,26 +197,6 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
 
 
-def _dispatch(module: ModuleType, args: argparse.Namespace) -> int:
-    """Runs ``run`` or ``evaluate`` for ``module`` with parsed options."""
-    seed = _seed_ok(args.seed)
-    if args.out is not None and not args.out.strip():
-        raise UsageError("lfd-drake: --out must not be empty")
-    config = resolve_config(module, args.quick, args.config, args.sets)  # before any output
-    if args.command == "run":
-        out = _out_dir(args.out, f"runs/{module.NAME}/seed{seed}")
-        doc = run_scenario(module, seed=seed, out=out, record=not args.no_record,
-                           quick=args.quick, config=config)
-    else:
-        out = _out_dir(args.out, f"runs/{module.NAME}/eval-seed{seed}")
-        doc = evaluate_scenario(module, seed=seed, out=out, trials=args.trials,
-                                jobs=args.jobs, scheduler=args.scheduler, quick=args.quick,
-                                config=config)
-    print(json.dumps(doc["metrics"], indent=2)[:4000])
-    print(f"wrote {out}")
-    return 0
-
-
 def _report_paths(items: list[str]) -> list[Path]:
     paths = []
     for item in items:
@@ -370,29 +243,6 @@ def _pool(args: argparse.Namespace) -> int:
         Path(args.out).write_text(text + "\n", encoding="utf-8")
         print(f"wrote {args.out}")
     return 0
-
-
-def script_main(module: ModuleType, argv: list[str] | None = None) -> int:
-    """Makes a scenario a script: ``python -m lfd_drake.scenarios.NAME {run,evaluate} ...``.
-
-    The options are those of ``lfd-drake run`` / ``lfd-drake evaluate``; the module passed in
-    is the one that runs, so an edited copy of a scenario runs its own code.
-    """
-    prog = module.__name__ if module.__name__ != "__main__" else \
-        Path(getattr(module, "__file__", "scenario")).parent.name
-    parser = _Parser(prog=prog, description=f"{module.NAME}: {module.SUMMARY}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                                parser_class=_Parser)
-    _add_run_options(sub.add_parser("run", help="one teach-and-interact episode"))
-    _add_eval_options(sub.add_parser("evaluate", help="the experiment protocol"))
-    try:
-        return _dispatch(module, parser.parse_args(argv))
-    except UsageError as exc:
-        print(str(exc), file=sys.stderr)
-        return EXIT_USAGE
-
-
-scenario_main = script_main  # the name scenario files used before lfd_drake.scenario
 
 
 if __name__ == "__main__":  # pragma: no cover

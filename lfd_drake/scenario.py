@@ -5,25 +5,31 @@ A scenario is a package ``lfd_drake.scenarios.<name>`` (source ``scenarios/<name
 (``lfd-drake list|run|evaluate|demo|report``) and ``tests/test_scenario_contract.py``
 check every scenario against it with :func:`check_scenario`.
 
-Configuration is a dataclass (learners' own parameter dataclasses nested in it), read with
-:func:`pydrake.common.yaml.yaml_load_typed` in layers, each over the previous one::
-
-    Config()  ->  quick.yaml (--quick)  ->  --config FILE.yaml  ->  --set a.b=value ...
-
-``default.yaml`` beside the scenario holds ``Config()`` in full (a test checks they are
-equal); ``quick.yaml`` holds only what the quick variant changes. A key that is not a field,
-or a value of the wrong type, is a :class:`ConfigError` naming it (the CLI exits 2).
+Configuration (:mod:`lfd_drake.config`, re-exported here): a dataclass read with
+``yaml_load_typed`` in layers -- ``Config()``, ``quick.yaml``, ``--config FILE``, ``--set``.
 """
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import inspect
+import json
 import sys
-from collections.abc import Callable, Iterable, Mapping
+import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from types import ModuleType
 from typing import Any, Protocol, runtime_checkable
+
+from lfd_drake.config import (
+    ConfigError,
+    apply_override,
+    config_to_yaml,
+    load_config,
+    load_quick,
+    load_yaml,
+)
 
 __all__ = [
     "ConfigError",
@@ -33,14 +39,14 @@ __all__ = [
     "config_to_yaml",
     "load_config",
     "load_quick",
+    "load_yaml",
+    "evaluate_scenario",
+    "run_scenario",
     "scenario_main",
+    "script_main",
 ]
 
 TrialFn = Callable[[Any, Any, int, int], dict]
-
-
-class ConfigError(ValueError):
-    """A configuration file or override that does not fit the scenario's ``Config``."""
 
 
 @runtime_checkable
@@ -126,98 +132,169 @@ def check_scenario(module: ModuleType) -> list[str]:
     return problems
 
 
-# ------------------------------------------------------------------------- configuration
-def _yaml_load(schema: type, defaults: Any, *, data: str | None = None,
-               filename: str | Path | None = None, what: str) -> Any:
-    from pydrake.common.yaml import yaml_load_typed
+# ------------------------------------------------------------------------- running
+EXIT_USAGE = 2
 
+
+class UsageError(Exception):
+    """A user mistake reported as one line with exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one readable line, status 2
+        raise UsageError(f"{self.prog}: {message}")
+
+
+
+def resolve_config(module: ModuleType, quick: bool = False, config_file: str | None = None,
+                   overrides=()):
+    """:func:`lfd_drake.scenario.load_config`, with a :class:`UsageError` on a bad key/value."""
     try:
-        if filename is not None:
-            return yaml_load_typed(schema=schema, filename=str(filename), defaults=defaults)
-        return yaml_load_typed(schema=schema, data=data, defaults=defaults)
-    except FileNotFoundError:
-        raise ConfigError(f"{what}: no such file") from None
-    except (RuntimeError, ValueError, TypeError, KeyError) as exc:
-        message = " ".join(str(exc).split())
-        raise ConfigError(f"{what}: {message}") from None
+        return load_config(module, quick=quick, config_file=config_file, overrides=overrides)
+    except ConfigError as exc:
+        raise UsageError(f"lfd-drake: {exc}") from None
 
 
-def _scenario_dir(cls: type) -> tuple[Path, ModuleType]:
-    module = sys.modules[cls.__module__]
-    return Path(module.__file__).resolve().parent, module
+def _out_dir(arg: str | None, default: str) -> Path:
+    path = Path(arg if arg else default)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".lfd_drake_write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise UsageError(f"lfd-drake: cannot write to output directory {str(path)!r}: "
+                         f"{exc.strerror or exc}") from exc
+    return path
 
 
-def load_quick(cls: type) -> Any:
-    """``cls()`` with the quick overrides of its scenario applied.
+def run_scenario(module: ModuleType, *, seed: int = 0, out: Path, record: bool = True,
+                 quick: bool = False, progress: bool = True, config=None) -> dict:
+    """Teaches and runs one episode of ``module``; writes ``metrics.json``. Returns its doc.
 
-    The overrides are ``quick.yaml`` beside the module that defines ``cls`` or, for a
-    one-file scenario, that module's ``QUICK`` dict (nested like the YAML).
+    ``config`` (resolved) overrides the default / quick configuration.
     """
-    folder, module = _scenario_dir(cls)
-    quick = getattr(module, "QUICK", None)
-    if quick is not None:
-        from pydrake.common.yaml import yaml_dump
+    from lfd_drake.eval.report import envelope, write_json
 
-        return _yaml_load(cls, cls(), data=yaml_dump(dict(quick)),
-                          what=f"{cls.__module__}.QUICK")
-    path = folder / "quick.yaml"
-    if not path.is_file():
-        raise ConfigError(f"{cls.__module__}: no quick.yaml beside it and no QUICK overrides")
-    return _yaml_load(cls, cls(), filename=path, what=str(path))
-
-
-def apply_override(config: Any, assignment: str) -> Any:
-    """``config`` with one ``dotted.key=value`` override (the value is YAML: ``0.5``,
-    ``true``, ``[1, 2]``, ``{a: 1}``, ``null``). Raises :class:`ConfigError`."""
-    key, sep, value = assignment.partition("=")
-    key = key.strip()
-    if not sep or not key or any(not part.isidentifier() for part in key.split(".")):
-        raise ConfigError(f"--set {assignment!r}: expected KEY=VALUE with a dotted key, "
-                          f"e.g. admittance.kp=4.0")
-    parts = key.split(".")
-    target: Any = config
-    for i, part in enumerate(parts):  # name the first unknown part precisely
-        fields = {f.name for f in dataclasses.fields(target)} \
-            if dataclasses.is_dataclass(target) else None
-        if fields is None:
-            if isinstance(target, dict):
-                break
-            raise ConfigError(f"--set {key}: {'.'.join(parts[:i])} is not a section")
-        if part not in fields:
-            where = ".".join(parts[:i]) or type(config).__name__
-            raise ConfigError(f"--set {key}: {where} has no field {part!r}; fields: "
-                              f"{', '.join(sorted(fields))}")
-        target = getattr(target, part)
-    text = "".join(f"{'  ' * i}{p}:\n" for i, p in enumerate(parts[:-1]))
-    text += f"{'  ' * (len(parts) - 1)}{parts[-1]}: {value.strip() or 'null'}\n"
-    return _yaml_load(type(config), config, data=text, what=f"--set {key}")
+    if config is None:
+        config = resolve_config(module, quick)
+    start = time.perf_counter()
+    models = module.teach(config, seed, progress=progress)
+    metrics = module.run_episode(config, models, seed, out, record)
+    doc = envelope(module.NAME, seed, config, metrics, time.perf_counter() - start,
+                   quick=quick, recording="recording.html" if record else None)
+    write_json(out / "metrics.json", doc)
+    return doc
 
 
-def load_config(module: ModuleType, *, quick: bool = False,
-                config_file: str | Path | None = None, overrides: Iterable[str] = ()) -> Any:
-    """The resolved configuration of ``module``: defaults, quick, file, then overrides."""
-    config = module.Config.quick() if quick else module.Config()
-    if config_file is not None:
-        config = _yaml_load(module.Config, config, filename=config_file, what=str(config_file))
-    for assignment in overrides:
-        config = apply_override(config, assignment)
-    return config
+def evaluate_scenario(module: ModuleType, *, seed: int = 0, out: Path, trials: int | None = None,
+                      jobs: int = 1, scheduler: str | None = None, quick: bool = False,
+                      progress: bool = True, config=None) -> dict:
+    """Runs the experiment protocol of ``module``; writes ``report.json`` and ``report.md``."""
+    from lfd_drake.eval.report import EvalContext, write_report
+
+    if config is None:
+        config = resolve_config(module, quick)
+    if trials is None:
+        trials = module.QUICK_TRIALS if quick else module.DEFAULT_TRIALS
+    start = time.perf_counter()
+    models = module.teach(config, seed, progress=progress)
+    ctx = EvalContext(seed=seed, n_trials=trials, out_dir=out, jobs=jobs, scheduler=scheduler,
+                      progress=progress)
+    report = module.evaluate(config, models, ctx)
+    json_path, _ = write_report(out, module.NAME, seed, config, report,
+                                time.perf_counter() - start)
+    return json.loads(json_path.read_text())
 
 
-def config_to_yaml(config: Any) -> str:
-    """The full configuration as YAML that :func:`load_config` reads back exactly."""
-    from pydrake.common.yaml import yaml_dump_typed
 
-    return yaml_dump_typed(config)
+# --------------------------------------------------------------------------- parsers
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default runs/SCENARIO/seedN)")
+    p.add_argument("--no-record", action="store_true", help="skip the Meshcat recording")
+    p.add_argument("--quick", action="store_true", help="the short variant used by tests")
+    _add_config_options(p)
 
 
-# ------------------------------------------------------------------------- script entry
-def scenario_main(module: ModuleType, argv: list[str] | None = None) -> int:
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE.yaml",
+                   help="YAML overrides of the scenario's Config (applied after --quick)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="sets",
+                   help="override one field, dotted for nested ones (repeatable), "
+                        "e.g. --set trial_duration_s=4.0")
+
+
+def _add_eval_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--trials", type=_positive, metavar="N",
+                   help="number of trials (default: the scenario's protocol)")
+    p.add_argument("--jobs", type=_positive, default=1, metavar="J",
+                   help="local worker processes (default 1)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run trials on this Dask scheduler instead of local processes")
+    p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
+    p.add_argument("--out", metavar="DIR",
+                   help="output directory (default runs/SCENARIO/eval-seedN)")
+    p.add_argument("--quick", action="store_true", help="the short variant used by tests")
+    _add_config_options(p)
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _seed_ok(seed: int) -> int:
+    if seed < 0:
+        raise UsageError(f"lfd-drake: --seed must be >= 0, got {seed}")
+    return seed
+
+
+
+def _dispatch(module: ModuleType, args: argparse.Namespace) -> int:
+    """Runs ``run`` or ``evaluate`` for ``module`` with parsed options."""
+    seed = _seed_ok(args.seed)
+    if args.out is not None and not args.out.strip():
+        raise UsageError("lfd-drake: --out must not be empty")
+    config = resolve_config(module, args.quick, args.config, args.sets)  # before any output
+    if args.command == "run":
+        out = _out_dir(args.out, f"runs/{module.NAME}/seed{seed}")
+        doc = run_scenario(module, seed=seed, out=out, record=not args.no_record,
+                           quick=args.quick, config=config)
+    else:
+        out = _out_dir(args.out, f"runs/{module.NAME}/eval-seed{seed}")
+        doc = evaluate_scenario(module, seed=seed, out=out, trials=args.trials,
+                                jobs=args.jobs, scheduler=args.scheduler, quick=args.quick,
+                                config=config)
+    print(json.dumps(doc["metrics"], indent=2)[:4000])
+    print(f"wrote {out}")
+    return 0
+
+
+
+def script_main(module: ModuleType, argv: list[str] | None = None) -> int:
     """Makes a scenario a script: ``python -m lfd_drake.scenarios.NAME {run,evaluate} ...``.
 
     The options are those of ``lfd-drake run`` / ``lfd-drake evaluate``; the module passed in
     is the one that runs, so an edited copy of a scenario runs its own code.
     """
-    from lfd_drake.cli import script_main
+    prog = module.__name__ if module.__name__ != "__main__" else \
+        Path(getattr(module, "__file__", "scenario")).parent.name
+    parser = _Parser(prog=prog, description=f"{module.NAME}: {module.SUMMARY}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=_Parser)
+    _add_run_options(sub.add_parser("run", help="one teach-and-interact episode"))
+    _add_eval_options(sub.add_parser("evaluate", help="the experiment protocol"))
+    try:
+        return _dispatch(module, parser.parse_args(argv))
+    except UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        return EXIT_USAGE
 
-    return script_main(module, argv)
+
+scenario_main = script_main

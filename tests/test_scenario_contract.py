@@ -77,17 +77,19 @@ def test_set_overrides_one_field_and_names_bad_keys(name):
         apply_override(config, f"{key}=[1, 2")
 
 
+@dataclasses.dataclass
+class Inner:
+    gain: float = 1.0
+    names: list[str] = dataclasses.field(default_factory=lambda: ["a"])
+
+
+@dataclasses.dataclass
+class Outer:  # string annotations (from __future__ import annotations) are resolved
+    steps: int = 3
+    inner: Inner = dataclasses.field(default_factory=Inner)
+
+
 def test_nested_override_and_config_file(tmp_path):
-    @dataclasses.dataclass
-    class Inner:
-        gain: float = 1.0
-        names: list[str] = dataclasses.field(default_factory=lambda: ["a"])
-
-    @dataclasses.dataclass
-    class Outer:
-        steps: int = 3
-        inner: Inner = dataclasses.field(default_factory=Inner)
-
     config = apply_override(Outer(), "inner.gain=2.5")
     assert config == Outer(inner=Inner(gain=2.5))
     config = apply_override(config, "inner.names=[x, y]")

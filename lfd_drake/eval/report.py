@@ -80,7 +80,7 @@ def git_commit() -> str | None:
 def _config_yaml(config: Any) -> str | None:
     if not (dataclasses.is_dataclass(config) and not isinstance(config, type)):
         return None
-    from lfd_drake.scenario import config_to_yaml
+    from lfd_drake.config import config_to_yaml
 
     try:
         return config_to_yaml(config)
@@ -233,9 +233,9 @@ def render_results(paths: list[Path], load_scenario: Callable) -> str:
 
 def _config_of(module, doc: dict):
     """The report's configuration: its ``config_yaml`` if present, else the defaults."""
-    from lfd_drake.scenario import _yaml_load
+    from lfd_drake.config import load_yaml
 
     text = doc.get("config_yaml")
     if text:
-        return _yaml_load(module.Config, module.Config(), data=text, what="config_yaml")
+        return load_yaml(module.Config, module.Config(), data=text, what="config_yaml")
     return module.Config()
