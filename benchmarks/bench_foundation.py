@@ -34,10 +34,12 @@ def main() -> None:
     print(f"models_tour real-time factor: headless {headless:.2f}x, recording {recorded:.2f}x "
           f"(recording/headless = {recorded / headless:.2f})")
     short = models_tour.Config(duration_s=2.0)
+    models = models_tour.teach(short, 0, progress=False)
+    trial = models_tour.BATCHES["perturbed"]
     times = {}
     for jobs in (1, 2):
         t0 = time.perf_counter()
-        run_trials(models_tour.run_trial, short, 4, seed=0, jobs=jobs, progress=False)
+        run_trials(trial, short, 4, seed=0, jobs=jobs, models=models, progress=False)
         times[jobs] = time.perf_counter() - t0
     print(f"4 models_tour trials: jobs=1 {times[1]:.1f} s, jobs=2 {times[2]:.1f} s "
           f"(speed-up {times[1] / times[2]:.2f}x)")

@@ -14,15 +14,21 @@ The scene, read top to bottom:
   the ball stays in the container, and the real-time factor.
 
 ``evaluate`` repeats the episode from initial postures perturbed by up to
-``perturbation_rad`` (one seeded generator per trial) and reports how well PD regulation
-recovers: it exercises the trial runner (local pool or Dask) on real diagrams.
+``perturbation_rad`` (one seeded generator per trial, batch ``perturbed``) and reports how
+well PD regulation recovers: it exercises the trial runner (local pool or Dask) on real
+diagrams. Nothing is learned: :class:`Models` is empty.
+
+This scenario is one file (no ``default.yaml``): :class:`Config` holds the defaults and
+:data:`QUICK` the quick overrides read by :func:`lfd_drake.scenario.load_quick`.
+See ``docs/scenarios/models_tour.md``.
 """
 
-from __future__ import annotations
-
+# No ``from __future__ import annotations``: yaml_load_typed reads ``dataclasses.fields``
+# types as they are and does not resolve string annotations.
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,6 +36,9 @@ NAME = "models_tour"
 SUMMARY = "every model in one scene, robots and humans holding posture under PD (plumbing check)"
 DEFAULT_TRIALS = 8
 QUICK_TRIALS = 4
+
+#: Overrides of the quick variant over ``Config()`` (nested like a ``quick.yaml``).
+QUICK = {"duration_s": 0.5}
 
 
 @dataclass
@@ -46,12 +55,15 @@ class Config:
 
     duration_s: float = 2.0
     time_step_s: float = 1e-3
-    human_heights_m: tuple[float, float] = (1.62, 1.88)
+    human_heights_m: list[float] = field(default_factory=lambda: [1.62, 1.88])
     perturbation_rad: float = 0.05
 
     @classmethod
-    def quick(cls) -> Config:
-        return cls(duration_s=0.5)
+    def quick(cls) -> "Config":
+        """``Config()`` with :data:`QUICK` applied."""
+        from lfd_drake.scenario import load_quick
+
+        return load_quick(cls)
 
     def __post_init__(self):
         if not self.duration_s > 0:
@@ -67,17 +79,56 @@ ARM6_POSTURE = {"shoulder_pan": 0.0, "shoulder_lift": -1.5708, "elbow": 1.5708,
 HUMAN_POSTURE = {"shoulder_flex": 0.3, "elbow": 0.6}
 
 
-def teach(config: Config, seed: int, progress: bool = True):
+@dataclass
+class Models:
+    """What the tour teaches: nothing (the contract's ``Models``, empty)."""
+
+    def save(self, out_dir: str | Path) -> list[str]:
+        """Writes no file; returns ``[]``."""
+        return []
+
+    @classmethod
+    def load(cls, out_dir: str | Path | None = None) -> "Models":
+        """The empty models (no file to read)."""
+        return cls()
+
+
+@dataclass
+class Handles:
+    """The named parts of the tour diagram (returned by :func:`build_diagram`).
+
+    Attributes:
+        plant: The MultibodyPlant (SAP, ``config.time_step_s``).
+        scene_graph: Its SceneGraph.
+        instances: Model key (``baxter``, ``table``, ..., ``human_162cm``) -> model instance.
+        articulated: Keys of the models held under PD (robots and humans), in build order.
+        posture_holds: Articulated key -> the ConstantVectorSource feeding its desired state.
+        zero_actuation: The ConstantVectorSource feeding zero feed-forward actuation.
+    """
+
+    plant: Any
+    scene_graph: Any
+    instances: dict[str, Any]
+    articulated: list[str]
+    posture_holds: dict[str, Any]
+    zero_actuation: Any
+
+
+def teach(config: Config, seed: int, progress: bool = True) -> Models:
     """Nothing is learned in the tour."""
-    return None
+    return Models()
 
 
-def build_diagram(config: Config, recording=None):
+def build_diagram(config: Config, models: Models | None = None, recording=None):
     """Builds the tour diagram.
 
+    Args:
+        config: The tour settings.
+        models: Unused (the tour learns nothing).
+        recording: Optional :class:`lfd_drake.systems.recording.Recording` to attach.
+
     Returns:
-        ``(diagram, handles)`` where ``handles`` maps names to the plant, model instances
-        and bodies used by :func:`simulate`.
+        ``(diagram, handles)``, ``handles`` a :class:`Handles`.
     """
     from pydrake.math import RigidTransform, RollPitchYaw
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
@@ -120,13 +171,13 @@ def build_diagram(config: Config, recording=None):
 
     _set_default_postures(plant, inst, humans)
     articulated = ["baxter", "arm6", "lift_rig", *humans]
-    for key in articulated:
-        add_posture_hold(builder, plant, inst[key])
-    add_zero_actuation(builder, plant)
+    holds = {key: add_posture_hold(builder, plant, inst[key]) for key in articulated}
+    zero = add_zero_actuation(builder, plant)
     if recording is not None:
         recording.add_to_builder(builder, scene_graph, plant=plant, contact=True)
     diagram = builder.Build()
-    return diagram, {"plant": plant, "instances": inst, "articulated": articulated}
+    return diagram, Handles(plant=plant, scene_graph=scene_graph, instances=inst,
+                            articulated=articulated, posture_holds=holds, zero_actuation=zero)
 
 
 def _set_default_postures(plant, inst, humans) -> None:
@@ -150,15 +201,15 @@ def simulate(config: Config, seed: int, perturb: bool, recording=None) -> dict:
 
     from lfd_drake.learning.random import make_rng
 
-    diagram, h = build_diagram(config, recording)
-    plant, inst = h["plant"], h["instances"]
+    diagram, h = build_diagram(config, None, recording=recording)
+    plant, inst = h.plant, h.instances
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant_ctx = plant.GetMyMutableContextFromRoot(context)
-    rng = make_rng(seed)
-    q_nominal = {k: plant.GetPositions(plant_ctx, inst[k]).copy() for k in h["articulated"]}
+    rng = make_rng(seed)  # seeding: one generator per episode, from the trial seed
+    q_nominal = {k: plant.GetPositions(plant_ctx, inst[k]).copy() for k in h.articulated}
     if perturb:  # every joint of the articulated models (all are actuated with PD)
-        for key in h["articulated"]:
+        for key in h.articulated:
             q = q_nominal[key] + rng.uniform(-config.perturbation_rad, config.perturbation_rad,
                                              q_nominal[key].shape)
             plant.SetPositions(plant_ctx, inst[key], q)
@@ -172,17 +223,17 @@ def simulate(config: Config, seed: int, perturb: bool, recording=None) -> dict:
     simulator.Initialize()
     if recording is not None:
         recording.start()
-    worst = {k: 0.0 for k in h["articulated"]}
+    worst = {k: 0.0 for k in h.articulated}
     n_checks = 20
     start = time.perf_counter()
     for t in np.linspace(config.duration_s / n_checks, config.duration_s, n_checks):
         simulator.AdvanceTo(float(t))
-        for key in h["articulated"]:
+        for key in h.articulated:
             dq = plant.GetPositions(plant_ctx, inst[key]) - q_nominal[key]
             worst[key] = max(worst[key], float(np.max(np.abs(dq))))
     wall = time.perf_counter() - start
     final = {k: float(np.max(np.abs(plant.GetPositions(plant_ctx, inst[k]) - q_nominal[k])))
-             for k in h["articulated"]}
+             for k in h.articulated}
     X_WM_end = plant.EvalBodyPoseInWorld(plant_ctx, plant.GetFrameByName(
         "mount", inst["container"]).body()) @ X_CM
     p_MB = X_WM_end.inverse() @ plant.EvalBodyPoseInWorld(plant_ctx, ball).translation()
@@ -218,11 +269,15 @@ def run_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     return simulate(config, seed, perturb=True)
 
 
+#: The protocol's trial batches (one: perturbed starts).
+BATCHES = {"perturbed": run_trial}
+
+
 def evaluate(config: Config, models, ctx):
     """PD posture recovery over ``ctx.n_trials`` perturbed starts."""
     from lfd_drake.eval.report import Report
 
-    outcomes = ctx.run(run_trial, config, ctx.n_trials, models=models, desc=NAME)
+    outcomes = ctx.run(BATCHES["perturbed"], config, ctx.n_trials, models=models, desc=NAME)
     ok = [o.metrics for o in outcomes if o.ok]
     keys = sorted(ok[0]["final_posture_error"]) if ok else []
     final = {k: [m["final_posture_error"][k] for m in ok] for k in keys}
@@ -239,20 +294,24 @@ def evaluate(config: Config, models, ctx):
                        "final_posture_error": o.metrics.get("final_posture_error")}
                       for o in outcomes],
     }
+    return Report(metrics=metrics, markdown=markdown(config, metrics), outcomes=outcomes)
+
+
+def markdown(config: Config, metrics: dict) -> str:
+    """The body of ``report.md`` from :func:`evaluate`'s metrics."""
     rows = ["| model | mean final error | max final error |", "|---|---|---|"]
     rows += [f"| {k} | {v['mean']:.4f} | {v['max']:.4f} |"
              for k, v in metrics["final_posture_error"].items()]
-    md = (f"PD posture recovery from starts perturbed by ±{config.perturbation_rad} rad "
-          f"({len(ok)}/{len(outcomes)} trials ok), after {config.duration_s} s.\n\n"
-          + "\n".join(rows) + f"\n\nBall stayed in the container in "
-          f"{metrics['ball_in_container_rate']:.0%} of trials; mean real-time factor "
-          f"{metrics['real_time_factor_mean']:.2f}.\n")
-    return Report(metrics=metrics, markdown=md, outcomes=outcomes)
+    return (f"PD posture recovery from starts perturbed by ±{config.perturbation_rad} rad "
+            f"({metrics['n_ok']}/{metrics['n_trials']} trials ok), after {config.duration_s} s."
+            "\n\n" + "\n".join(rows) + f"\n\nBall stayed in the container in "
+            f"{metrics['ball_in_container_rate']:.0%} of trials; mean real-time factor "
+            f"{metrics['real_time_factor_mean']:.2f}.\n")
 
 
 if __name__ == "__main__":
     import sys
 
-    from lfd_drake.cli import scenario_main
+    from lfd_drake.scenario import scenario_main
 
     sys.exit(scenario_main(sys.modules[__name__]))

@@ -1,4 +1,7 @@
-"""Tests of the model package and the loading API in lfd_drake.systems.models."""
+"""Tests of the model package and the loading API in lfd_drake.systems.models.
+
+The generator alone (no pydrake) is tested in tests/test_generate.py.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +14,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from lfd_drake.models import generate as gen
 from lfd_drake.paths import models_dir
 from lfd_drake.systems import models as M
 
@@ -201,18 +205,6 @@ def test_human_bad_height(height):
         M.add_human(MultibodyPlant(0.001), height)
 
 
-def test_committed_human_matches_generator():
-    committed = (models_dir() / "human" / "human.sdf").read_text()
-    assert committed == M.human_sdf(1.75)
-
-
-def test_committed_files_match_generator():
-    from lfd_drake.systems import _model_gen
-
-    for rel, text in _model_gen.all_files().items():
-        assert (models_dir() / rel).read_text() == text, rel
-
-
 def test_human_default_pose_from_X_WB():
     plant = MultibodyPlant(0.001)
     X_WB = RigidTransform(RollPitchYaw(0, 0, 0.7), [1.5, -0.4, 0.0])
@@ -259,8 +251,6 @@ def _container_geometry():
 
 
 def test_container_hole_size():
-    from lfd_drake.systems import _model_gen as gen
-
     ball_r = 0.018
     assert 2 * ball_r < gen.CONTAINER_HOLE < gen.CONTAINER_INNER
     plant, c, b = _container_geometry()
@@ -298,16 +288,12 @@ def _drop_ball(xy, duration=0.6):
 
 
 def test_ball_falls_through_hole():
-    from lfd_drake.systems import _model_gen as gen
-
     y = gen.CONTAINER_INNER / 2 - gen.CONTAINER_HOLE / 2
     p, z_mount = _drop_ball((gen.CONTAINER_HOLE_X, y))
     assert p[2] < z_mount - 0.05
 
 
 def test_ball_stays_on_the_hole_wall_beside_the_hole():
-    from lfd_drake.systems import _model_gen as gen
-
     x = gen.CONTAINER_HOLE_X + gen.CONTAINER_HOLE / 2 + 0.025  # 7 mm clear of the hole edge
     p, z_mount = _drop_ball((x, gen.CONTAINER_INNER / 2 - 0.02))
     assert p[2] == pytest.approx(z_mount + 0.005 + 0.018, abs=2e-3)
@@ -462,3 +448,12 @@ def test_exclude_collisions_frees_a_held_beam():
 
     assert contacts(filtered=False) > 0
     assert contacts(filtered=True) == 0
+
+
+def test_loader_reexports_the_generators_human():
+    """systems.models only loads: the human and its tables come from the generator."""
+    assert M.human_sdf is gen.human_sdf
+    assert M.human_body_mass is gen.human_body_mass
+    assert M.HUMAN_LENGTH_RATIOS is gen.HUMAN_LENGTH_RATIOS
+    assert M.HUMAN_MASS_RATIOS is gen.HUMAN_MASS_RATIOS
+    assert M.HUMAN_HEIGHT_RANGE is gen.HUMAN_HEIGHT_RANGE
