@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import time
 
 import numpy as np
 from hmmlearn.hmm import CategoricalHMM, GaussianHMM
 from threadpoolctl import threadpool_limits
+
+from lfd_drake.eval.timing import per_row_us
 
 
 def _hmmlearn_models(pa):
@@ -51,7 +52,7 @@ def main(argv=None) -> int:
     sc = importlib.import_module("lfd_drake.scenarios.baggage_recognition")
     with threadpool_limits(1):
         models = sc.teach(sc.Config.quick(), seed=0, progress=False)
-        pa = models["pahmm"]
+        pa = models.pahmm
         F = pa.window
         rng = np.random.default_rng(0)
         T = args.ticks
@@ -68,30 +69,25 @@ def main(argv=None) -> int:
             model.reset()
             for t in range(min(F, T)):  # warm up
                 model.step(X[t], int(O[t]))
-            start = time.perf_counter()
-            for t in range(T):
-                model.step(X[t], int(O[t]))
-            rows.append((label, (time.perf_counter() - start) / T * 1e6))
+            rows.append((label, per_row_us(lambda t, m=model: m.step(X[t], int(O[t])),
+                                           range(T))))
         # As the diagram runs it: the online state with its onset and return-to-rest
         # restarts (MotionOnset + RestReturn).
         st = pa.new_state()
         for t in range(min(F, T)):
             pa.step(X[t], int(O[t]), st)
-        start = time.perf_counter()
-        for t in range(T):
-            pa.step(X[t], int(O[t]), st)
         rows.append(("PaHMM.step, online restarts (system)",
-                     (time.perf_counter() - start) / T * 1e6))
+                     per_row_us(lambda t: pa.step(X[t], int(O[t]), st), range(T))))
         gs, cs = _hmmlearn_models(pa)
         zs = (X - pa.feature_mean) / pa.feature_std
-        start = time.perf_counter()
-        for t in range(T):
+
+        def rescore(t):
             a = max(0, t - F + 1)
             ll = [g.score(zs[a:t + 1]) / 16 + 0.4 * c.score(O[a:t + 1, None])
                   for g, c in zip(gs, cs, strict=True)]
             gs[int(np.argmax(ll))].decode(zs[a:t + 1])
-        rows.append(("hmmlearn score x 2M + decode per tick", (time.perf_counter() - start)
-                     / T * 1e6))
+
+        rows.append(("hmmlearn score x 2M + decode per tick", per_row_us(rescore, range(T))))
     hm = rows[-1][1]
     print(f"recogniser per tick, M = {pa.n_behaviours}, N = {pa.n_states}, F = {F}, "
           f"{T} ticks (BLAS 1 thread):")
