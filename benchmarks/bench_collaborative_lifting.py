@@ -24,15 +24,12 @@ import time
 
 import numpy as np
 
+from lfd_drake.eval.timing import per_row_us
 
-def _per_call_us(fn, rows, repeat: int = 3) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for r in rows:
-            fn(r)
-        best = min(best, (time.perf_counter() - start) / len(rows) * 1e6)
-    return best
+
+def _best_us(fn, rows, repeat: int = 3) -> float:
+    """Best of ``repeat`` :func:`per_row_us` passes over ``rows``."""
+    return min(per_row_us(fn, rows) for _ in range(repeat))
 
 
 def main() -> None:
@@ -50,9 +47,9 @@ def main() -> None:
     with threadpool_limits(1):
         for mode in ("input", "joint", "mixed"):
             model = models.lifting_gmr(mode)
-            us = _per_call_us(lambda r, m=model: m.query(r[0], r[1], r[2]), rows)
+            us = _best_us(lambda r, m=model: m.query(r[0], r[1], r[2]), rows)
             print(f"LiftingGMR.query (mode={mode}, K={g.n_components_}): {us:8.1f} us/tick")
-            us = _per_call_us(lambda r, m=model: m.tick(r[0], r[1], r[2]), rows)
+            us = _best_us(lambda r, m=model: m.tick(r[0], r[1], r[2]), rows)
             print(f"LiftingGMR.tick  (mode={mode}, K={g.n_components_}): {us:8.1f} us/tick"
                   " (per-tick path: one (5K, 10) mat-vec)")
         law = AdmittanceLaw(models.lifting_gmr(cfg.gmr_mode),
@@ -62,7 +59,7 @@ def main() -> None:
         def tick(r):
             state[0] = law.step(state[0], r[0], r[1], r[2])
 
-        print(f"AdmittanceLaw.step (eq. 4 + guard):   {_per_call_us(tick, rows):8.1f} us/tick")
+        print(f"AdmittanceLaw.step (eq. 4 + guard):   {_best_us(tick, rows):8.1f} us/tick")
         ref = GMM(n_components=g.n_components_, priors=g.weights_, means=g.means_,
                   covariances=g.covariances_)
         iv, ip = np.array([0, 2]), np.array([1, 2])
@@ -71,7 +68,7 @@ def main() -> None:
             ref.predict(iv, r[None, [0, 2]])
             ref.predict(ip, r[None, [1, 2]])
 
-        print(f"gmr.GMM.predict x2 (same model):      {_per_call_us(ref_tick, rows, 1):8.1f} "
+        print(f"gmr.GMM.predict x2 (same model):      {_best_us(ref_tick, rows, 1):8.1f} "
               "us/tick")
     print(f"control period:                       {cfg.control_dt_s * 1e6:8.1f} us")
     steps = cfg.trial_duration_s / cfg.time_step_s
@@ -96,17 +93,17 @@ def _baseline_rtf(cfg) -> float:
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
-    from lfd_drake.systems.lifting import GRAVITY, build_lift_plant
+    from lfd_drake.systems.stations.lift import GRAVITY, build_lift_plant
 
     builder = DiagramBuilder()
     h = build_lift_plant(builder, cfg.time_step_s, hand_mass=1.0, x0=cfg.x0_m)
-    plant = h["plant"]
+    plant = h.plant
     desired = builder.AddSystem(ConstantVectorSource([cfg.x0_m, 0.0]))
-    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(h["rig"]))
+    builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(h.rig))
     force = ExternallyAppliedSpatialForce()
-    force.body_index = h["hand"].index()
+    force.body_index = h.hand.index()
     force.p_BoBq_B = np.zeros(3)
-    force.F_Bq_W = SpatialForce(np.zeros(3), [0.0, 0.0, (0.5 * h["beam_mass"] + 1.0) * GRAVITY])
+    force.F_Bq_W = SpatialForce(np.zeros(3), [0.0, 0.0, (0.5 * h.beam_mass + 1.0) * GRAVITY])
     src = builder.AddSystem(ConstantValueSource(AbstractValue.Make([force])))
     builder.Connect(src.get_output_port(), plant.get_applied_spatial_force_input_port())
     sim = Simulator(builder.Build())

@@ -139,6 +139,190 @@ def gaussian_log_pdf(X, means, covariances) -> np.ndarray:
     return out[0] if single else out
 
 
+def log_sum_exp(a) -> float:
+    """``log(sum(exp(a)))`` of a 1-D array as a float (numpy only: the per-tick path, ~10x
+    cheaper than ``scipy.special.logsumexp`` for a handful of entries); ``-inf`` when every
+    entry is ``-inf``."""
+    m = float(np.max(a))
+    if m == -np.inf:
+        return -np.inf
+    return m + float(np.log(np.sum(np.exp(a - m))))
+
+
+def shifted_exp(log_p) -> tuple[np.ndarray, float, float]:
+    """Per-tick fast path of normalised weights from 1-D log-terms ``log_p``.
+
+    Returns:
+        ``(e, total, log_total)`` with ``e = exp(log_p - max)`` (unnormalised weights),
+        ``total = sum(e)`` and ``log_total = log sum exp(log_p)``; the weights are
+        ``e / total`` (divide after any dot product with ``e`` to save a pass).
+    """
+    m = log_p.max()
+    e = np.exp(log_p - m)
+    total = e.sum()
+    return e, float(total), float(m + np.log(total))
+
+
+class MixtureDensity:
+    """Log-density of a full Gaussian mixture with cached inverse Cholesky factors.
+
+    ``log_terms(z)_k = log pi_k + log N(z; mu_k, Sigma_k)``; :meth:`log_pdf` is their
+    log-sum-exp. Costs ``K`` small triangular mat-vecs per sample (no factorisation per
+    call). The weights are used as given (a fitted :class:`lfd_drake.learning.gmr.GMR`
+    has them normalised already); ``log pi_k`` is ``log(max(pi_k, 1e-300))``.
+
+    Args:
+        weights: ``(K,)`` non-negative.
+        means: ``(K, D)``.
+        covariances: ``(K, D, D)`` positive definite.
+
+    Attributes:
+        log_weights: ``(K,)``.
+        n_components, n_features: ``K``, ``D``.
+    """
+
+    def __init__(self, weights, means, covariances):
+        w = _as_finite("weights", weights, 1)
+        mu = _as_finite("means", means, 2)
+        cov = _as_finite("covariances", covariances, 3)
+        k, d = mu.shape
+        if w.shape != (k,) or cov.shape != (k, d, d):
+            raise ValueError(f"weights {w.shape}, means {mu.shape} and covariances "
+                             f"{cov.shape} do not describe one (K, D) mixture")
+        if np.any(w < 0):
+            raise ValueError(f"weights must be >= 0, got {w}")
+        chol = _cholesky_stack(cov, "covariance")
+        eye = np.eye(d)
+        self.n_components, self.n_features = k, d
+        self.log_weights = np.log(np.maximum(w, 1e-300))
+        self._mu = mu.copy()
+        self._linv = np.stack([linalg.solve_triangular(c, eye, lower=True) for c in chol])
+        self._log_norm = -0.5 * (d * _LOG_2PI + 2.0 * np.log(
+            np.diagonal(chol, axis1=1, axis2=2)).sum(axis=1))
+
+    def log_terms(self, z) -> np.ndarray:
+        """``log pi_k + log N(z; mu_k, Sigma_k)`` for one sample ``(D,)``: ``(K,)``."""
+        d = (np.asarray(z, dtype=float) - self._mu)[:, :, None]
+        q = np.matmul(self._linv, d)[:, :, 0]
+        return self.log_weights + self._log_norm - 0.5 * np.einsum("ki,ki->k", q, q)
+
+    def log_terms_many(self, Z) -> np.ndarray:
+        """:meth:`log_terms` of every row of ``(N, D)``: ``(N, K)``."""
+        d = np.asarray(Z, dtype=float)
+        q = np.einsum("kij,nkj->nki", self._linv, d[:, None, :] - self._mu[None])
+        return self.log_weights + self._log_norm - 0.5 * np.einsum("nki,nki->nk", q, q)
+
+    def log_pdf(self, z) -> float:
+        """``log p(z)`` of one sample."""
+        return log_sum_exp(self.log_terms(z))
+
+    def log_pdf_many(self, Z) -> np.ndarray:
+        """``log p(z)`` of every row of ``(N, D)``: ``(N,)``."""
+        lp = self.log_terms_many(Z)
+        m = lp.max(axis=1, keepdims=True)
+        return (m + np.log(np.exp(lp - m).sum(axis=1, keepdims=True)))[:, 0]
+
+
+class QuadraticTerms:
+    """Per-tick fast path: many Gaussian log-terms and linear maps of one ``D``-vector as
+    one mat-vec ``W phi(z)``.
+
+    ``phi(z) = [z_0^2, ..., z_{D-1}^2, z_i z_j (i < j, lexicographic), z_0, ..., z_{D-1}, 1]``.
+    A Gaussian log term over a subset ``S`` of the dimensions with mean ``m``, precision
+    ``P`` and constant ``c`` (``log pi_k`` + normaliser) is the quadratic
+    ``c - 0.5 (z_S - m)^T P (z_S - m)``, linear in ``phi``: ``-0.5 P_ii`` on ``z_i^2``,
+    ``-P_ij`` on ``z_i z_j``, ``(P m)_i`` on ``z_i`` and ``c - 0.5 m^T P m`` on 1. A linear
+    map ``b + A z_S`` (a conditional mean, eq. (C1a)) is linear in ``phi`` too. Add blocks
+    of rows with :meth:`add_log_gaussians` / :meth:`add_linear` (each returns the slice of
+    its rows in the output), then call the object on a sample.
+
+    Not thread-safe (one scratch buffer for ``phi``).
+
+    Args:
+        n_features: ``D``.
+    """
+
+    def __init__(self, n_features: int):
+        d = int(n_features)
+        if d < 1:
+            raise ValueError(f"n_features must be >= 1, got {n_features}")
+        self.n_features = d
+        self.pairs = [(i, i) for i in range(d)] + [(i, j) for i in range(d)
+                                                     for j in range(i + 1, d)]
+        self._quad = {p: n for n, p in enumerate(self.pairs)}
+        self._lin = len(self.pairs)
+        self.n_phi = self._lin + d + 1
+        self._blocks: list[np.ndarray] = []
+        self._rows = 0
+        self.W = np.zeros((0, self.n_phi))
+        self._phi = np.empty(self.n_phi)
+        self._phi[-1] = 1.0
+
+    def _block(self, w: np.ndarray) -> slice:
+        sl = slice(self._rows, self._rows + w.shape[0])
+        self._blocks.append(w)
+        self._rows += w.shape[0]
+        self.W = np.concatenate(self._blocks)
+        return sl
+
+    def _subset(self, idx) -> np.ndarray:
+        ii = np.asarray(idx, dtype=int).reshape(-1)
+        if ii.size == 0 or np.any(ii < 0) or np.any(ii >= self.n_features) or \
+                np.unique(ii).size != ii.size:
+            raise ValueError(f"idx must be distinct dimensions in [0, {self.n_features}), "
+                             f"got {ii.tolist()}")
+        return ii
+
+    def add_log_gaussians(self, log_weights, means, covariances, idx) -> slice:
+        """Rows ``log_weights_k + log N(z[idx]; means_k[idx], covariances_k[idx, idx])``.
+
+        Args:
+            log_weights: ``(K,)`` constants added to each row (e.g. ``log pi_k``).
+            means, covariances: ``(K, D)``, ``(K, D, D)`` of the full mixture.
+            idx: The subset ``S`` (its marginal is used).
+        """
+        ii = self._subset(idx)
+        mu, cov = np.asarray(means, dtype=float), np.asarray(covariances, dtype=float)
+        k = mu.shape[0]
+        w = np.zeros((k, self.n_phi))
+        for j in range(k):
+            m = mu[j, ii]
+            prec = np.linalg.inv(cov[j][np.ix_(ii, ii)])
+            _, logdet = np.linalg.slogdet(cov[j][np.ix_(ii, ii)])
+            c = log_weights[j] - 0.5 * (ii.size * _LOG_2PI + logdet)
+            r = w[j]
+            for a in range(ii.size):
+                for b in range(a, ii.size):
+                    key = (int(min(ii[a], ii[b])), int(max(ii[a], ii[b])))
+                    r[self._quad[key]] += -0.5 * prec[a, b] if a == b else -prec[a, b]
+            pm = prec @ m
+            for a in range(ii.size):
+                r[self._lin + ii[a]] += pm[a]
+            r[-1] = c - 0.5 * m @ pm
+        return self._block(w)
+
+    def add_linear(self, A, b, idx) -> slice:
+        """Rows ``b_k + A_k z[idx]`` for ``A`` ``(K, len(idx))`` and ``b`` ``(K,)``."""
+        ii = self._subset(idx)
+        a, bb = np.asarray(A, dtype=float), np.asarray(b, dtype=float)
+        if a.ndim != 2 or a.shape[1] != ii.size or bb.shape != (a.shape[0],):
+            raise ValueError(f"A must be (K, {ii.size}) and b (K,), got {a.shape}, {bb.shape}")
+        w = np.zeros((a.shape[0], self.n_phi))
+        for j in range(a.shape[0]):
+            w[j, self._lin + ii] = a[j]
+            w[j, -1] = bb[j]
+        return self._block(w)
+
+    def __call__(self, *z: float) -> np.ndarray:
+        """``W phi(z)`` for one sample given as ``D`` floats (no validation)."""
+        phi = self._phi
+        for n, (i, j) in enumerate(self.pairs):
+            phi[n] = z[i] * z[j]
+        for i in range(self.n_features):
+            phi[self._lin + i] = z[i]
+        return self.W @ phi
+
+
 def _check_indices(in_idx, out_idx, d: int) -> tuple[np.ndarray, np.ndarray]:
     ii = np.asarray(in_idx, dtype=int).reshape(-1)
     oo = np.asarray(out_idx, dtype=int).reshape(-1)

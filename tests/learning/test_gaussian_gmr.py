@@ -301,3 +301,46 @@ def test_load_rejects_corrupt_and_foreign_files(tmp_path):
     partial = save_arrays(tmp_path / "partial.npz", "GMR", {"weights": np.ones(1)})
     with pytest.raises(ModelFileError, match="invalid GMR"):
         GMR.load(partial)
+
+
+def test_mixture_density_and_per_tick_helpers():
+    """``MixtureDensity`` equals scipy's log-density; ``log_sum_exp`` / ``shifted_exp``
+    equal scipy's logsumexp; ``QuadraticTerms`` reproduces Gaussian log-terms and linear
+    maps of a sample with one mat-vec."""
+    from lfd_drake.learning.gaussian import (
+        MixtureDensity,
+        QuadraticTerms,
+        log_sum_exp,
+        shifted_exp,
+    )
+
+    w, mu, cov = random_mixture(3, k=4, d=3)
+    dens = MixtureDensity(w, mu, cov)
+    rng = np.random.default_rng(0)
+    pts = mu[rng.integers(0, 4, 20)] + rng.normal(0.0, 0.5, (20, 3))
+    want = np.column_stack([np.log(w[k]) + multivariate_normal(mu[k], cov[k]).logpdf(pts)
+                            for k in range(4)])
+    np.testing.assert_allclose(dens.log_terms_many(pts), want, rtol=1e-10)
+    np.testing.assert_allclose([dens.log_terms(p) for p in pts], want, rtol=1e-10)
+    np.testing.assert_allclose(dens.log_pdf_many(pts), logsumexp(want, axis=1), rtol=1e-10)
+    assert dens.log_pdf(pts[0]) == pytest.approx(logsumexp(want[0]), rel=1e-12)
+    assert log_sum_exp(np.array([-np.inf, -np.inf])) == -np.inf
+    e, total, log_total = shifted_exp(want[0])
+    assert log_total == pytest.approx(logsumexp(want[0]), rel=1e-12)
+    np.testing.assert_allclose(e / total, np.exp(want[0] - logsumexp(want[0])), rtol=1e-12)
+    terms = QuadraticTerms(3)
+    joint = terms.add_log_gaussians(np.log(w), mu, cov, [0, 1, 2])
+    marg = terms.add_log_gaussians(np.log(w), mu, cov, [2, 0])
+    lin = terms.add_linear(np.arange(8.0).reshape(4, 2), np.ones(4), [0, 2])
+    assert terms.W.shape == (12, 10)
+    for p in pts[:5]:
+        out = terms(*p)
+        np.testing.assert_allclose(out[joint], dens.log_terms(p), rtol=1e-9)
+        want_m = [np.log(w[k]) + multivariate_normal(mu[k][[0, 2]], cov[k][np.ix_([0, 2],
+                  [0, 2])]).logpdf(p[[0, 2]]) for k in range(4)]
+        np.testing.assert_allclose(out[marg], want_m, rtol=1e-9)
+        np.testing.assert_allclose(out[lin], np.arange(8.0).reshape(4, 2) @ p[[0, 2]] + 1.0)
+    with pytest.raises(ValueError, match="idx"):
+        terms.add_linear(np.ones((4, 1)), np.ones(4), [3])
+    with pytest.raises(ValueError, match="positive definite"):
+        MixtureDensity([1.0], [[0.0, 0.0]], [[[1.0, 2.0], [2.0, 1.0]]])
