@@ -21,6 +21,7 @@ import numpy as np
 from hmmlearn.hmm import GaussianHMM
 from threadpoolctl import threadpool_limits
 
+from lfd_drake.eval.timing import per_call_us, per_row_us
 from lfd_drake.scenarios import container_emptying as ce
 
 
@@ -41,7 +42,8 @@ def bench_tick(models, n_ticks: int = 3000) -> None:
     x = np.concatenate([d.wrench[:, models.selected] for d in models.demos])
     reps = int(np.ceil(n_ticks / len(x)))
     x = np.tile(x, (reps, 1))[:n_ticks]
-    online = ce.gmra_tick_us(g, x)
+    g.reset()
+    online = per_row_us(g.step, x)
     print(f"online forward + GMRa step : {online:8.1f} µs/tick  ({g.n_states} states, "
           f"{len(x)} ticks)")
     hm = _hmmlearn_marginal(g)
@@ -51,15 +53,16 @@ def bench_tick(models, n_ticks: int = 3000) -> None:
     print(f"  check: hmmlearn posterior at frame 400 vs online alpha, max |diff| = "
           f"{np.max(np.abs(post[-1] - a_ref)):.2e}")
     for window in (50, 200, 1000):
-        n = 200
-        t0 = time.perf_counter()
+        k = iter(range(10**9))
+
+        def rescore(window=window, k=k):
+            end = window + next(k) % (len(x) - window)
+            seg = x[end - window:end]
+            _, post = hm.score_samples(seg)
+            return post[-1] @ g.regressor.single_terms(seg[-1])[1]
+
         with threadpool_limits(1):
-            for k in range(n):
-                end = window + k
-                seg = x[end - window:end]
-                _, post = hm.score_samples(seg)
-                _ = post[-1] @ g.regressor.single_terms(seg[-1])[1]
-        cost = 1e6 * (time.perf_counter() - t0) / n
+            cost = per_call_us(rescore, n=200, warmup=0)
         print(f"hmmlearn re-score, W={window:5d} : {cost:8.1f} µs/tick  "
               f"({cost / online:6.1f}x the online step)")
 

@@ -1,4 +1,4 @@
-"""The README's Python examples run as written and print what they claim."""
+"""The Python examples of README.md and docs/ run as written and print what they claim."""
 
 from __future__ import annotations
 
@@ -10,11 +10,17 @@ import pytest
 
 from lfd_drake import cli
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+DOCS = sorted((ROOT / "docs").rglob("*.md"))
 
 
-def _blocks(lang: str) -> list[str]:
-    return re.findall(rf"```{lang}\n(.*?)\n```", README.read_text(), re.S)
+def _blocks(lang: str, path: Path = README) -> list[str]:
+    return re.findall(rf"```{lang}\n(.*?)\n```", path.read_text(), re.S)
+
+
+def test_readme_is_short():
+    assert README.stat().st_size < 15 * 1024
 
 
 def test_readme_has_the_examples():
@@ -44,7 +50,11 @@ def test_readme_python_blocks_run(model_runs, monkeypatch, capsys):
         path.write_text(block)
         runpy.run_path(str(path), run_name="__main__")
     out = capsys.readouterr().out
-    assert (model_runs / "my_run" / "recording.html").stat().st_size > 10_000
+    # The numpy-only learner: a dropout holds the state, GMR near sin(1.5) = 0.997.
+    steps = re.findall(r"x=(\S+)  y=([-+\d.]+)  state=(\d)", out)
+    assert [x for x, _, _ in steps] == ["0.5", "1.0", "None", "1.5"]
+    assert steps[2][2] == steps[1][2]
+    assert abs(float(re.search(r"offline GMR at x=1.5: ([-\d.]+)", out).group(1)) - 0.997) < 0.1
     # The learned systems' outputs, as printed by the second example.
     vel = float(re.search(r"reference velocity \[([-\d.e+]+)\]", out).group(1))
     split = [float(v) for v in re.search(r"role split \[([^\]]+)\]", out).group(1).split()]
@@ -55,3 +65,12 @@ def test_readme_python_blocks_run(model_runs, monkeypatch, capsys):
     behaviour = float(re.search(r"behaviour \[([-\d.e+]+)\]", out).group(1))
     rest = float(re.search(r"rest confidence \[([-\d.e+]+)\]", out).group(1))
     assert behaviour in (-1.0, 0.0, 1.0, 2.0, 3.0) and 0.0 <= rest <= 1.0
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=[d.name for d in DOCS])
+def test_docs_python_blocks_run(doc, model_runs, monkeypatch):
+    monkeypatch.chdir(model_runs)
+    for i, block in enumerate(_blocks("python", doc)):
+        path = model_runs / f"{doc.stem}_block_{i}.py"
+        path.write_text(block)
+        runpy.run_path(str(path), run_name="__main__")

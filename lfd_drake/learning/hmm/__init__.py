@@ -4,7 +4,8 @@
   caller uses (:class:`OnlineForward`, :func:`forward_predict`, :func:`forward_update`).
 * :mod:`.fit` -- ergodic or left-right Gaussian HMMs with hmmlearn.
 * :mod:`.chain` -- stochastic-matrix checks, stationary distribution, left-right chains.
-* :mod:`.gmra` -- :class:`GMRa`, GMR weighted by the forward variable.
+* :mod:`.gmra` -- :class:`GMRa`, GMR weighted by the forward variable (one dropout
+  policy, ``step(x | None)``), and :func:`fit_gmra_policy`.
 
 Nothing here imports pydrake.
 """
@@ -29,16 +30,18 @@ from lfd_drake.learning.hmm.forward import (
     forward_predict,
     forward_update,
 )
-from lfd_drake.learning.hmm.gmra import GMRa
+from lfd_drake.learning.hmm.gmra import GMRa, GMRaState, fit_gmra_policy
 
 __all__ = [
     "GMRa",
+    "GMRaState",
     "HMMFitWarning",
     "HMMInit",
     "ImpossibleObservationError",
     "OnlineForward",
     "check_log_b",
     "fit_gaussian_hmm",
+    "fit_gmra_policy",
     "forward_predict",
     "forward_update",
     "gaussian_log_emissions",

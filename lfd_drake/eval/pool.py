@@ -1,0 +1,101 @@
+"""Pooling several ``report.json`` files of one scenario (e.g. one per ``--seed``).
+
+:func:`pool_reports` reads the reports, checks that they come from one scenario and that
+none is given twice, and hands them to the scenario's own hook ``pool(docs) -> dict``,
+which recomputes what it pools from the reports' trial rows (so reports written before a
+field was added pool too). :func:`pool_main` is ``lfd-drake pool REPORT.json...``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["load_reports", "pool_main", "pool_reports"]
+
+
+def load_reports(paths) -> list[dict]:
+    """The report documents at ``paths`` (evaluation directories or their ``report.json``),
+    each with its file under ``"path"``.
+
+    Raises:
+        FileNotFoundError: a path has no ``report.json``.
+        ValueError: no path, a report given twice, unreadable JSON, or reports of
+            different scenarios.
+    """
+    docs, seen = [], set()
+    for path in paths:
+        f = Path(path)
+        f = f / "report.json" if f.is_dir() else f
+        if not f.is_file():
+            raise FileNotFoundError(f"no evaluation report at {f}")
+        if f.resolve() in seen:
+            raise ValueError(f"{f} is given twice")
+        seen.add(f.resolve())
+        try:
+            doc = json.loads(f.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{f} is not a JSON report ({exc})") from exc
+        if not isinstance(doc, dict) or not isinstance(doc.get("scenario"), str):
+            raise ValueError(f"{f} is not an lfd-drake report (no 'scenario')")
+        docs.append({**doc, "path": str(f)})
+    if not docs:
+        raise ValueError("pool needs at least one report")
+    names = sorted({d["scenario"] for d in docs})
+    if len(names) > 1:
+        raise ValueError(f"reports of different scenarios cannot be pooled: {', '.join(names)}")
+    return docs
+
+
+def _scenario(name: str):
+    try:
+        module = importlib.import_module(f"lfd_drake.scenarios.{name}")
+    except ImportError as exc:
+        raise ValueError(f"unknown scenario {name!r} in the reports") from exc
+    if not callable(getattr(module, "pool", None)):
+        raise ValueError(f"scenario {name!r} has no pool(docs) hook")
+    return module
+
+
+def pool_reports(paths) -> dict:
+    """Pools the reports at ``paths`` with their scenario's ``pool(docs)`` hook.
+
+    Returns:
+        ``{"scenario": name, "n_reports": n, **scenario.pool(docs)}``.
+
+    Raises:
+        FileNotFoundError, ValueError: see :func:`load_reports`; the scenario's hook raises
+            ``ValueError`` for reports it cannot pool.
+    """
+    docs = load_reports(paths)
+    module = _scenario(docs[0]["scenario"])
+    return {"scenario": docs[0]["scenario"], "n_reports": len(docs), **module.pool(docs)}
+
+
+def pool_main(argv: list[str] | None = None) -> int:
+    """``lfd-drake pool REPORT.json...``: prints the pooled result.
+
+    As markdown when the scenario has a ``pool_markdown(result) -> str`` hook, else as
+    JSON. Usage errors and unpoolable reports print one line and return 2.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print("usage: lfd-drake pool REPORT.json|EVAL_DIR [...]",
+              file=sys.stderr if not argv else sys.stdout)
+        return 2 if not argv else 0
+    try:
+        res = pool_reports(argv)
+        module = _scenario(res["scenario"])
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"lfd-drake pool: {exc}", file=sys.stderr)
+        return 2
+    render = getattr(module, "pool_markdown", None)
+    if callable(render):
+        print(render(res))
+    else:
+        from lfd_drake.eval.report import to_jsonable
+
+        print(json.dumps(to_jsonable(res), indent=1))
+    return 0

@@ -1,0 +1,165 @@
+"""One episode of container_emptying: the ball placed, the loop closed, the logs read."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lfd_drake.partners.haptic_teacher import BALL_R, FLOOR_TOP, TeacherParams
+
+from .analysis import EXIT_DEPTH_M, ball_in_box, crossing_time, exited_through_hole
+
+
+@dataclass
+class Demo:
+    """One demonstration (or closed-loop run), sampled at the control rate."""
+
+    position_id: int
+    t: np.ndarray
+    wrench: np.ndarray      # (T, 6) filtered, compensated
+    omega: np.ndarray       # (T, 6) commanded joint velocities
+    q: np.ndarray           # (T, 6) arm joint angles
+    phase: np.ndarray       # (T,) teacher phase (policy runs: -1)
+    success: bool = False
+    time_to_empty_s: float | None = None
+    extra: dict = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------------- diagram
+@dataclass
+class Handles:
+    """Named parts of :func:`build_diagram`'s Diagram: the station's parts, the plant, the
+    container ``mount`` frame, the ball body, the controller (teacher or policy) and the
+    loggers (``wrench``, ``omega``, ``aux`` = phase or alpha, ``arm``)."""
+
+    station: object
+    plant: object
+    mount: object
+    ball: object
+    controller: object
+    logs: dict
+
+
+# ------------------------------------------------------------------------- diagram
+def build_diagram(config, models=None, *, driver: str,
+                  rng: np.random.Generator, teacher_params: TeacherParams | None = None,
+                  dropout_prob: float = 0.0, recording=None):
+    """The station with a teacher (``driver="teacher"``) or a learned policy (``"gmra"``,
+    ``"gmr"``) closing the loop; ``rng`` draws the sensor noise (and the teacher's
+    tremor, from the same generator). Returns ``(diagram, Handles)``."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import LogVectorOutput
+
+    from lfd_drake.systems.learners.wrench_policy import GMRaPolicy, GMRPolicy
+    from lfd_drake.systems.partners.haptic_teacher import HapticTeacher
+    from lfd_drake.systems.stations.container import MakeContainerStation
+
+    if driver not in ("teacher", "gmra", "gmr"):
+        raise ValueError(f"driver must be 'teacher', 'gmra' or 'gmr', got {driver!r}")
+    shared = driver == "teacher"  # seeding: sensor and teacher share one generator
+    builder = DiagramBuilder()
+    station_diagram, st = MakeContainerStation(
+        rng, time_step=config.time_step_s, sensor_period=config.sensor_period_s,
+        noise_torque=config.noise_torque, noise_force=config.noise_force,
+        vibration_gain=config.vibration_gain, dropout_prob=dropout_prob,
+        start_s=config.settle_s, cutoff_hz=config.cutoff_hz,
+        filter_order=config.filter_order, rng_in_context=not shared, recording=recording)
+    station = builder.AddNamedSystem("station", station_diagram)
+    wrench = station.GetOutputPort("wrench")
+    if shared:
+        hole_xy = st.plant.GetFrameByName("hole", st.box).GetFixedPoseInBodyFrame() \
+            .translation()[:2]
+        ctrl = builder.AddNamedSystem("teacher", HapticTeacher(
+            st.plant, st.arm, st.mount, st.ball, teacher_params or TeacherParams(),
+            config.control_period_s, rng, hole_xy=hole_xy, rng_in_context=False))
+        builder.Connect(station.GetOutputPort("plant_state"), ctrl.get_input_port(0))
+        builder.Connect(wrench, ctrl.get_input_port(1))
+    else:
+        cls = GMRaPolicy if driver == "gmra" else GMRPolicy
+        ctrl = builder.AddNamedSystem(f"{driver}_policy", cls(
+            models.gmra, models.selected, config.control_period_s, n_joints=6))
+        builder.Connect(wrench, ctrl.get_input_port(0))
+    builder.Connect(ctrl.get_output_port(0), station.GetInputPort("joint_velocity_command"))
+    dt = config.control_period_s
+    logs = {"wrench": LogVectorOutput(wrench, builder, dt),
+            "omega": LogVectorOutput(ctrl.get_output_port(0), builder, dt),
+            "aux": LogVectorOutput(ctrl.get_output_port(1), builder, dt),
+            "arm": LogVectorOutput(station.GetOutputPort("arm_state"), builder, dt)}
+    return builder.Build(), Handles(station=st, plant=st.plant, mount=st.mount, ball=st.ball,
+                                    controller=ctrl, logs=logs)
+
+
+def simulate(config, *, driver: str, start_xy, seed: int, models=None,
+             teacher_params=None, time_limit_s: float | None = None,
+             dropout_prob: float = 0.0, recording=None, hold_after_s: float = 0.0) -> Demo:
+    """Runs one episode from the ball at ``start_xy`` until it has left or time runs out.
+
+    The ball has left through the hole when its centre is 2 cm below the box floor under
+    the hole (:func:`~.analysis.exited_through_hole`); leaving elsewhere is a spill.
+    """
+    from pydrake.math import RigidTransform
+    from pydrake.systems.analysis import Simulator
+
+    from lfd_drake.learning.random import make_rng
+
+    rng = make_rng(seed, 1)  # seeding: the episode's sensor (and tremor) generator
+    diagram, h = build_diagram(config, models, driver=driver, rng=rng,
+                               teacher_params=teacher_params, dropout_prob=dropout_prob,
+                               recording=recording)
+    plant, mount, ball = h.plant, h.mount, h.ball
+    simulator = Simulator(diagram)
+    ctx = simulator.get_mutable_context()
+    pc = plant.GetMyMutableContextFromRoot(ctx)
+    X_WC = mount.CalcPoseInWorld(pc)
+    plant.SetFreeBodyPose(pc, ball, X_WC @ RigidTransform(
+        [float(start_xy[0]), float(start_xy[1]), FLOOR_TOP + BALL_R]))
+    simulator.Initialize()
+    if recording is not None:
+        recording.start()
+    t0 = config.settle_s  # the task (and the F/T stream) starts once the ball rests
+    limit = t0 + (config.time_limit_s if time_limit_s is None else float(time_limit_s))
+    t_exit, spilled, max_z, t, z_prev = None, False, -np.inf, 0.0, None
+    start = time.perf_counter()
+    while t < limit - 1e-9:
+        t_prev, t = t, min(t + 0.02, limit)
+        simulator.AdvanceTo(t)
+        p = ball_in_box(plant, pc, mount, ball)
+        if t_exit is None:
+            max_z = max(max_z, float(p[2]))
+            if p[2] < EXIT_DEPTH_M:
+                t_exit = crossing_time(t_prev, z_prev, t, float(p[2]), EXIT_DEPTH_M) - t0
+                spilled = not exited_through_hole(p, max_z)
+                if hold_after_s <= 0:
+                    break
+                limit = min(limit, t + hold_after_s)
+            z_prev = float(p[2])
+    wall = time.perf_counter() - start
+    logs = {k: v.FindLog(ctx) for k, v in h.logs.items()}
+    tt = logs["wrench"].sample_times() - t0
+    n_drop = h.controller.n_dropouts(h.controller.GetMyContextFromRoot(ctx)) \
+        if driver != "teacher" else 0
+    success = t_exit is not None and not spilled
+    wrench = logs["wrench"].data().T
+
+    # A logger samples its port at tick k before the discrete updates of tick k, so the
+    # decision of tick k (command, phase, alpha) from the wrench logged at k appears one
+    # row later: pair row k's wrench with row k + 1's decision (the last row has none).
+    def decided(rows):
+        return np.vstack([rows[1:], np.full((1, rows.shape[1]), np.nan)])
+
+    omega, aux = decided(logs["omega"].data().T), decided(logs["aux"].data().T)
+    # Rows from the task start on; a demonstration also drops rows without a reading.
+    keep = (tt > -1e-9) & np.isfinite(omega).all(axis=1)
+    if driver == "teacher":
+        keep &= ~np.isnan(wrench).any(axis=1)
+    tt, wrench, aux, omega = tt[keep], wrench[keep], aux[keep], omega[keep]
+    return Demo(
+        position_id=-1, t=tt, wrench=wrench, omega=omega, q=logs["arm"].data()[:6].T[keep],
+        phase=aux[:, 0] if driver == "teacher" else np.full(len(tt), -1.0),
+        success=success, time_to_empty_s=t_exit if success else None,
+        extra={"spilled": spilled, "sim_time_s": float(simulator.get_context().get_time()),
+               "real_time_factor": float(simulator.get_context().get_time() / max(wall, 1e-9)),
+               "alpha": aux if driver != "teacher" else None, "n_dropout_ticks": n_drop,
+               "final_ball_xyz": ball_in_box(plant, pc, mount, ball).tolist()})
