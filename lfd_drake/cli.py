@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import html
 import importlib
-import json
 import pkgutil
 import sys
 from pathlib import Path
@@ -161,18 +160,18 @@ def build_parser() -> argparse.ArgumentParser:
                                    "DIR/index.html linking them.")
     p.add_argument("--out", metavar="DIR", default="runs/demo", help="default runs/demo")
     p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
-    p = sub.add_parser("pool", help="pool several evaluations of one scenario",
-                       description="Pool the report.json files of several evaluations (e.g. "
-                                   "seeds) of one scenario with the scenario's own pooling; "
-                                   "prints and optionally writes the pooled comparison.")
-    p.add_argument("reports", nargs="+", metavar="REPORT.json")
-    p.add_argument("--out", metavar="FILE.json", help="also write the pooled result here")
-    p = sub.add_parser("report", help="measured tables (docs/results) from report.json files",
-                       description="Render the scenario's tables from one or more report.json "
-                                   "files (or directories holding one), each stamped with the "
-                                   "command, commit and date that produced it.")
-    p.add_argument("reports", nargs="+", metavar="REPORT.json|DIR")
-    p.add_argument("--out", metavar="FILE.md", help="write here instead of printing")
+    for name, short, long_, metavar, out in (
+            ("pool", "pool several evaluations of one scenario",
+             "Pool the report.json files of several evaluations (e.g. seeds) of one scenario "
+             "with the scenario's own pooling; prints and optionally writes the result.",
+             "REPORT.json", ("FILE.json", "also write the pooled result here")),
+            ("report", "measured tables (docs/results) from report.json files",
+             "Render the scenario's tables from one or more report.json files (or "
+             "directories holding one), each stamped with the command, commit and date "
+             "that produced it.", "REPORT.json|DIR", ("FILE.md", "write here, not stdout"))):
+        p = sub.add_parser(name, help=short, description=long_)
+        p.add_argument("reports", nargs="+", metavar=metavar)
+        p.add_argument("--out", metavar=out[0], help=out[1])
     return parser
 
 
@@ -230,19 +229,9 @@ def _report(args: argparse.Namespace) -> int:
 
 def _pool(args: argparse.Namespace) -> int:
     """``lfd-drake pool``: the scenario's pooled comparison over several reports."""
-    from lfd_drake.eval.pool import pool_reports
+    from lfd_drake.eval.pool import pool_main
 
-    paths = _report_paths(args.reports)
-    try:
-        pooled = pool_reports(paths)
-    except ValueError as exc:
-        raise UsageError(f"lfd-drake: {exc}") from None
-    text = json.dumps(pooled, indent=2)
-    print(text)
-    if args.out:
-        Path(args.out).write_text(text + "\n", encoding="utf-8")
-        print(f"wrote {args.out}")
-    return 0
+    return pool_main(args.reports, out=args.out)
 
 
 if __name__ == "__main__":  # pragma: no cover

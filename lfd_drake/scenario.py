@@ -250,10 +250,14 @@ def _positive(text: str) -> int:
 
 
 def _seed_ok(seed: int) -> int:
-    if seed < 0:
-        raise UsageError(f"lfd-drake: --seed must be >= 0, got {seed}")
-    return seed
+    """``--seed`` as an int in ``[0, 2**64)`` (every such seed works in every scenario:
+    library seeds are derived through :func:`lfd_drake.seeds.rng`); a usage error otherwise."""
+    from lfd_drake.seeds import check_seed
 
+    try:
+        return check_seed(seed, "--seed")
+    except (TypeError, ValueError):
+        raise UsageError(f"lfd-drake: --seed must be >= 0 and < 2**64, got {seed}") from None
 
 
 def _dispatch(module: ModuleType, args: argparse.Namespace) -> int:

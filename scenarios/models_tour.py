@@ -199,18 +199,18 @@ def simulate(config: Config, seed: int, perturb: bool, recording=None) -> dict:
     from pydrake.math import RigidTransform
     from pydrake.systems.analysis import Simulator
 
-    from lfd_drake.learning.random import make_rng
+    from lfd_drake.seeds import rng
 
     diagram, h = build_diagram(config, None, recording=recording)
     plant, inst = h.plant, h.instances
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant_ctx = plant.GetMyMutableContextFromRoot(context)
-    rng = make_rng(seed)  # seeding: one generator per episode, from the trial seed
+    gen = rng(seed, "perturbation")  # the start perturbation of this episode
     q_nominal = {k: plant.GetPositions(plant_ctx, inst[k]).copy() for k in h.articulated}
     if perturb:  # every joint of the articulated models (all are actuated with PD)
         for key in h.articulated:
-            q = q_nominal[key] + rng.uniform(-config.perturbation_rad, config.perturbation_rad,
+            q = q_nominal[key] + gen.uniform(-config.perturbation_rad, config.perturbation_rad,
                                              q_nominal[key].shape)
             plant.SetPositions(plant_ctx, inst[key], q)
     # Ball resting inside the container, away from the hole.
@@ -277,7 +277,8 @@ def evaluate(config: Config, models, ctx):
     """PD posture recovery over ``ctx.n_trials`` perturbed starts."""
     from lfd_drake.eval.report import Report
 
-    outcomes = ctx.run(BATCHES["perturbed"], config, ctx.n_trials, models=models, desc=NAME)
+    outcomes = ctx.run(BATCHES["perturbed"], config, ctx.n_trials, batch="perturbed",
+                       models=models, desc=NAME)
     ok = [o.metrics for o in outcomes if o.ok]
     keys = sorted(ok[0]["final_posture_error"]) if ok else []
     final = {k: [m["final_posture_error"][k] for m in ok] for k in keys}

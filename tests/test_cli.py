@@ -48,13 +48,17 @@ def test_unwritable_out_dir_exits_2(tmp_path, capsys):
 def test_console_script_and_scenario_script_help():
     exe = Path(sys.executable).parent / "lfd-drake"
     res = subprocess.run([str(exe), "--help"], capture_output=True, text=True, check=True)
-    assert "evaluate" in res.stdout
-    for script in sorted(scenarios_dir().glob("[!_]*.py")):
-        res = subprocess.run([sys.executable, str(script), "run", "--help"], capture_output=True,
+    assert "evaluate" in res.stdout and "pool" in res.stdout and "report" in res.stdout
+    scripts = [[str(p)] for p in sorted(scenarios_dir().glob("[!_]*.py"))]
+    scripts += [["-m", f"lfd_drake.scenarios.{d.name}"] for d in sorted(scenarios_dir().iterdir())
+                if (d / "__init__.py").is_file()]
+    assert len(scripts) >= 4
+    for script in scripts:
+        res = subprocess.run([sys.executable, *script, "run", "--help"], capture_output=True,
                              text=True, timeout=120)
         assert res.returncode == 0, res.stderr
-        assert "--no-record" in res.stdout and "--quick" in res.stdout
-        res = subprocess.run([sys.executable, str(script), "evaluate", "--help"],
+        assert "--no-record" in res.stdout and "--quick" in res.stdout and "--set" in res.stdout
+        res = subprocess.run([sys.executable, *script, "evaluate", "--help"],
                              capture_output=True, text=True, timeout=120)
         assert "--scheduler" in res.stdout
 

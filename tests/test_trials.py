@@ -4,20 +4,62 @@ from __future__ import annotations
 
 import pytest
 
+from lfd_drake.eval.report import EvalContext
 from lfd_drake.eval.trials import probe_trial, run_trials, summarize
-from lfd_drake.learning.random import make_rng, trial_seed
+from lfd_drake.seeds import rng, trial_seed
 
 
-def test_trial_seed_depends_only_on_seed_and_id():
-    assert trial_seed(3, 5) == trial_seed(3, 5)
-    assert trial_seed(3, 5) != trial_seed(3, 6)
-    assert trial_seed(3, 5) != trial_seed(4, 5)
-    assert 0 <= trial_seed(0, 0) < 2**63
+def test_trial_seed_depends_only_on_seed_batch_and_id():
+    assert trial_seed(3, "trials", 5) == trial_seed(3, "trials", 5)
+    assert trial_seed(3, "trials", 5) != trial_seed(3, "trials", 6)
+    assert trial_seed(3, "trials", 5) != trial_seed(4, "trials", 5)
+    assert trial_seed(3, "trials", 5) != trial_seed(3, "random", 5)
+    assert 0 <= trial_seed(0, "trials", 0) < 2**63
     with pytest.raises(ValueError):
-        trial_seed(-1, 0)
-    a = make_rng(trial_seed(1, 2)).standard_normal(4)
-    b = make_rng(trial_seed(1, 2)).standard_normal(4)
+        trial_seed(-1, "trials", 0)
+    with pytest.raises(ValueError):
+        trial_seed(0, "", 0)
+    a = rng(trial_seed(1, "trials", 2), "probe").standard_normal(4)
+    b = rng(trial_seed(1, "trials", 2), "probe").standard_normal(4)
     assert (a == b).all()
+
+
+def test_run_trials_seeds_are_the_named_batch_seeds():
+    outcomes = run_trials(probe_trial, {}, 3, seed=2**64 - 1, batch="random", progress=False)
+    assert [o.seed for o in outcomes] == [trial_seed(2**64 - 1, "random", i) for i in range(3)]
+    assert outcomes[0].metrics["draws"] == rng(outcomes[0].seed, "probe").standard_normal(
+        3).tolist()
+    default = run_trials(probe_trial, {}, 2, seed=4, progress=False)
+    assert [o.seed for o in default] == [trial_seed(4, "trials", i) for i in range(2)]
+
+
+def test_batches_and_neighbouring_run_seeds_give_disjoint_trial_seeds(tmp_path):
+    """Two batches of one run, and one batch of the neighbouring run seeds, share no trial
+    seed and no draw (the old ``seed + seed_offset`` made batch k of seed s batch k-1 of
+    seed s + 1)."""
+    n = 8
+    seeds, draws = {}, set()
+    for run_seed in (0, 1, 2):
+        ctx = EvalContext(seed=run_seed, n_trials=n, out_dir=tmp_path, progress=False)
+        for batch in ("trained", "random", "centre"):
+            outs = ctx.run(probe_trial, {}, n, batch=batch)
+            assert all(o.ok for o in outs)
+            assert [o.seed for o in outs] == [trial_seed(run_seed, batch, i) for i in range(n)]
+            seeds[run_seed, batch] = {o.seed for o in outs}
+            draws |= {d for o in outs for d in o.metrics["draws"]}
+    assert len(set().union(*seeds.values())) == 3 * 3 * n
+    assert len(draws) == 3 * 3 * n * 3
+    # The same run seed and batch give the same trials again.
+    again = EvalContext(seed=1, n_trials=n, out_dir=tmp_path, progress=False)
+    assert {o.seed for o in again.run(probe_trial, {}, n, batch="random")} == seeds[1, "random"]
+
+
+def test_eval_context_run_needs_a_batch_name(tmp_path):
+    ctx = EvalContext(seed=0, n_trials=1, out_dir=tmp_path, progress=False)
+    with pytest.raises(TypeError):
+        ctx.run(probe_trial, {}, 1)  # batch is required
+    with pytest.raises(TypeError):
+        ctx.run(probe_trial, {}, 1, batch="trials", seed_offset=1)  # removed
 
 
 def _draws(outcomes):
@@ -30,7 +72,7 @@ def test_failing_trial_is_reported_and_others_finish():
     summary = summarize(outcomes)
     assert summary["n_failed"] == 2
     failure = summary["failures"][0]
-    assert failure["trial_id"] == 1 and failure["seed"] == trial_seed(7, 1)
+    assert failure["trial_id"] == 1 and failure["seed"] == trial_seed(7, "trials", 1)
     assert "asked to fail" in failure["error"] and "Traceback" in failure["traceback"]
 
 

@@ -74,11 +74,12 @@ def pool_reports(paths) -> dict:
     return {"scenario": docs[0]["scenario"], "n_reports": len(docs), **module.pool(docs)}
 
 
-def pool_main(argv: list[str] | None = None) -> int:
-    """``lfd-drake pool REPORT.json...``: prints the pooled result.
+def pool_main(argv: list[str] | None = None, out: str | Path | None = None) -> int:
+    """``lfd-drake pool REPORT.json... [--out FILE.json]``: prints the pooled result.
 
     As markdown when the scenario has a ``pool_markdown(result) -> str`` hook, else as
-    JSON. Usage errors and unpoolable reports print one line and return 2.
+    JSON; ``out`` also writes it as JSON. Usage errors and unpoolable reports print one line
+    and return 2.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
@@ -91,11 +92,10 @@ def pool_main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(f"lfd-drake pool: {exc}", file=sys.stderr)
         return 2
-    render = getattr(module, "pool_markdown", None)
-    if callable(render):
-        print(render(res))
-    else:
-        from lfd_drake.eval.report import to_jsonable
+    from lfd_drake.eval.report import to_jsonable, write_json
 
-        print(json.dumps(to_jsonable(res), indent=1))
+    render = getattr(module, "pool_markdown", None)
+    print(render(res) if callable(render) else json.dumps(to_jsonable(res), indent=1))
+    if out is not None:
+        print(f"wrote {write_json(out, res)}")
     return 0

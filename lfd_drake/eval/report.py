@@ -155,20 +155,17 @@ class EvalContext:
     scheduler: str | None = None
     progress: bool = True
 
-    def run(self, fn: Callable, config: Any, n_trials: int, *, models: Any = None,
-            desc: str = "trials", seed_offset: int = 0,
-            batch: str | None = None) -> list[TrialOutcome]:
-        """Runs a batch of independent trials.
+    def run(self, fn: Callable, config: Any, n_trials: int, *, batch: str, models: Any = None,
+            desc: str | None = None) -> list[TrialOutcome]:
+        """Runs the batch named ``batch`` of independent trials.
 
-        ``batch`` names it: trial ``i`` then runs with
-        :func:`lfd_drake.seeds.trial_seed` ``(seed, batch, i)``. Without a name the seed
-        streams of several batches are separated by ``seed_offset`` (earlier releases).
+        Trial ``i`` runs with :func:`lfd_drake.seeds.trial_seed` ``(seed, batch, i)``; use
+        the scenario's ``BATCHES`` key as the name. ``desc`` labels the progress bar
+        (default: the batch name).
         """
-        if batch is not None and seed_offset:
-            raise ValueError("pass batch or seed_offset, not both")
-        return run_trials(fn, config, n_trials, self.seed + seed_offset, models=models,
-                          jobs=self.jobs, scheduler=self.scheduler, progress=self.progress,
-                          desc=desc, batch=batch)
+        return run_trials(fn, config, n_trials, self.seed, models=models, jobs=self.jobs,
+                          scheduler=self.scheduler, progress=self.progress,
+                          desc=batch if desc is None else desc, batch=batch)
 
 
 def write_report(out_dir: Path, scenario: str, seed: int, config: Any, report: Report,

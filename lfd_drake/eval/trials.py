@@ -2,8 +2,8 @@
 
 Each trial is a call ``fn(config, models, trial_id, seed) -> dict`` of a module-level
 function (pydrake systems cannot be pickled, so every trial builds its own diagram inside
-the worker). The per-trial seed is :func:`lfd_drake.learning.random.trial_seed` of
-``(seed, trial_id)``, so ``--jobs 1``, a local pool and a Dask cluster give identical
+the worker). The per-trial seed is :func:`lfd_drake.seeds.trial_seed` of
+``(seed, batch, trial_id)``, so ``--jobs 1``, a local pool and a Dask cluster give identical
 results. A trial that raises is reported with its seed and traceback; the others finish.
 
 Local workers are started with the ``spawn`` method (forking a process that already runs
@@ -23,7 +23,7 @@ from typing import Any
 
 from tqdm.auto import tqdm
 
-from lfd_drake.learning.random import make_rng, trial_seed
+from lfd_drake.seeds import rng, trial_seed
 
 TrialFn = Callable[[Any, Any, int, int], dict]
 
@@ -73,33 +73,28 @@ def run_one(fn: TrialFn, config: Any, models: Any, trial_id: int, seed: int) -> 
 
 def run_trials(fn: TrialFn, config: Any, n_trials: int, seed: int, *, models: Any = None,
                jobs: int = 1, scheduler: str | None = None, progress: bool = True,
-               desc: str = "trials", batch: str | None = None) -> list[TrialOutcome]:
+               desc: str = "trials", batch: str = "trials") -> list[TrialOutcome]:
     """Runs ``n_trials`` independent trials and returns their outcomes sorted by trial id.
 
     Args:
         fn: Module-level trial function ``fn(config, models, trial_id, seed) -> dict``.
         config: Scenario configuration (picklable, e.g. a dataclass).
         n_trials: Number of trials (>= 1).
-        seed: Run seed; trial ``i`` runs with ``trial_seed(seed, i)``.
+        seed: Run seed, an int in ``[0, 2**64)``.
         models: Fitted learners shared by all trials (picklable; learners are numpy-based).
         jobs: Local worker processes; 1 runs in this process.
         scheduler: Dask scheduler address (``tcp://host:port``); overrides ``jobs``.
         progress: Show a tqdm bar.
         desc: Label of the bar.
         batch: Name of the batch: trial ``i`` runs with
-            :func:`lfd_drake.seeds.trial_seed` ``(seed, batch, i)``. ``None`` keeps the
-            unnamed derivation ``trial_seed(seed, i)`` of earlier releases.
+            :func:`lfd_drake.seeds.trial_seed` ``(seed, batch, i)``, so two batches of one
+            run, and the same batch of two run seeds, never share a trial seed.
     """
     if n_trials < 1:
         raise ValueError(f"n_trials must be >= 1, got {n_trials}")
     if jobs < 1:
         raise ValueError(f"jobs must be >= 1, got {jobs}")
-    if batch is None:
-        seeds = [trial_seed(seed, i) for i in range(n_trials)]
-    else:
-        from lfd_drake.seeds import trial_seed as named_trial_seed
-
-        seeds = [named_trial_seed(seed, batch, i) for i in range(n_trials)]
+    seeds = [trial_seed(seed, batch, i) for i in range(n_trials)]
     bar = tqdm(total=n_trials, desc=desc, disable=not progress, leave=False)
     outcomes: list[TrialOutcome] = []
     try:
@@ -154,10 +149,10 @@ def summarize(outcomes: list[TrialOutcome]) -> dict:
 def probe_trial(config: dict, models: Any, trial_id: int, seed: int) -> dict:
     """A cheap trial for checking a runner or cluster setup.
 
-    Draws three numbers from the trial's generator; raises ``RuntimeError`` when
-    ``trial_id`` is listed in ``config["fail"]``.
+    Draws three numbers from the trial's generator ``rng(seed, "probe")``; raises
+    ``RuntimeError`` when ``trial_id`` is listed in ``config["fail"]``.
     """
     if trial_id in tuple(config.get("fail", ())):
         raise RuntimeError(f"trial {trial_id} was asked to fail")
-    rng = make_rng(seed)
-    return {"draws": rng.standard_normal(3).tolist(), "offset": config.get("offset", 0.0)}
+    return {"draws": rng(seed, "probe").standard_normal(3).tolist(),
+            "offset": config.get("offset", 0.0)}

@@ -34,7 +34,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lfd_drake.learning.random import make_rng
+from lfd_drake.seeds import rng
 
 from . import analysis
 from .analysis import (
@@ -161,10 +161,13 @@ def _demonstration(config: Config, seed: int):
     from lfd_drake.learning.pahmm import Demonstration
     from lfd_drake.partners.performers import Performer, demonstration_script
 
-    # seeding: stream 0 of the run seed draws the demonstration script.
-    script = demonstration_script(make_rng(seed, 0), Performer(1.75, jitter_rad=0.0),
+    # The demonstration's generator draws the script, then the station's seed (its sensors'
+    # streams then differ from those of run_episode's station, which has the run seed).
+    gen = rng(seed, "demonstration")
+    script = demonstration_script(gen, Performer(1.75, jitter_rad=0.0),
                                   Performer(1.80, jitter_rad=0.0))
-    diagram, h = build_diagram(config, None, script=script, kind="demonstration", seed=seed)
+    diagram, h = build_diagram(config, None, script=script, kind="demonstration",
+                               seed=int(gen.integers(2**63)))
     logs = simulate(diagram, h, script.duration_s)
     demo = Demonstration(logs["user_skeleton"].reshape(-1, 7, 3),
                          logs["partner_skeleton"].reshape(-1, 7, 3), logs["object_position"])
@@ -182,12 +185,14 @@ def teach(config: Config, seed: int, progress: bool = True) -> Models:
     from lfd_drake.learning.pahmm import PaHMM, SingleLayerHMM, single_layer_observations
 
     bar = tqdm(total=3, desc=f"{NAME} teach", disable=not progress, leave=False)
+    # hmmlearn takes seeds below 2**32: one is drawn for the fits, never the raw run seed.
+    fit_seed = int(rng(seed, "hmm_fit").integers(2**31))
     demo, script, demo_logs = _demonstration(config, seed)
     bar.update()
     pahmm, details = PaHMM.fit(demo, config.n_states, config.n_object_states,
                                gamma=config.gamma, window=config.window,
                                min_covar=config.min_covar, rest_tol=config.rest_tol,
-                               seed=seed, return_details=True, rest_model=config.rest_model,
+                               seed=fit_seed, return_details=True, rest_model=config.rest_model,
                                object_duration_prior=config.object_duration_prior)
     pahmm = pahmm.with_settings(none_threshold=config.none_threshold,
                                 rest_object=config.rest_object,
@@ -203,7 +208,7 @@ def teach(config: Config, seed: int, progress: bool = True) -> Models:
             details["rest_object_distances"], pahmm.observe_none) if config.rest_model else None
         single[key] = SingleLayerHMM.fit(
             pahmm.names, segs, pahmm.cooperative, config.n_states, config.min_covar,
-            config.window, seed=seed, label=key, object_input=inp,
+            config.window, seed=fit_seed, label=key, object_input=inp,
             observe_none=pahmm.observe_none, rest=rest,
             rest_groups=details["rest_object_states"] if config.rest_model else None,
             standardiser=(pahmm.feature_mean, pahmm.feature_std),
@@ -219,8 +224,9 @@ def teach(config: Config, seed: int, progress: bool = True) -> Models:
 
 
 # ================================================================== trials
-def _participant(config: Config, trial_id: int):
-    """Participant performer, location index and repetition of ``trial_id``."""
+def _participant(config: Config, trial_id: int, group: str = "participant"):
+    """Participant performer, location index and repetition of ``trial_id``; ``group``
+    names the population (``"participant"``, or ``"calibration_participant"``)."""
     from lfd_drake.partners.performers import Performer
 
     n_loc = len(config.locations)
@@ -228,20 +234,19 @@ def _participant(config: Config, trial_id: int):
     loc = trial_id % n_loc
     part = (trial_id // n_loc) % n_part
     rep = trial_id // (n_loc * n_part)
-    # seeding: the participant's style from (participant_seed, repetition, participant).
-    r = make_rng(config.participant_seed, rep, part)
+    r = rng(config.participant_seed, group, rep, part)  # the participant's style
     perf = Performer(height_m=config.heights_m[part], speed=float(r.uniform(0.75, 1.3)),
                      amplitude=float(r.uniform(0.8, 1.15)), jitter_rad=0.08,
                      lag_s=0.4, wave_cycles=int(r.integers(2, 5)))
     return perf, loc, part, rep
 
 
-def _episode(config: Config, models: Models, trial_id: int, seed: int, recording=None):
+def _episode(config: Config, models: Models, trial_id: int, seed: int, recording=None,
+             group: str = "participant"):
     from lfd_drake.partners.performers import participant_script
 
-    perf, loc, part, rep = _participant(config, trial_id)
-    # seeding: stream 1 of the trial seed draws the participant's script.
-    script = participant_script(make_rng(seed, 1), perf)
+    perf, loc, part, rep = _participant(config, trial_id, group)
+    script = participant_script(rng(seed, "participant_script"), perf)
     diagram, h = build_diagram(config, models, script=script, kind="participant",
                                height_m=perf.height_m, location=config.locations[loc],
                                seed=seed, recording=recording)
@@ -251,15 +256,25 @@ def _episode(config: Config, models: Models, trial_id: int, seed: int, recording
                           "amplitude": perf.amplitude}
 
 
-def run_trial(config: Config, models: Models, trial_id: int, seed: int) -> dict:
-    """One participant at one location: record, then score all models and sweeps."""
-    script, logs, info = _episode(config, models, trial_id, seed)
+def _scored_trial(config: Config, models: Models, trial_id: int, seed: int, group: str):
+    script, logs, info = _episode(config, models, trial_id, seed, group=group)
     return {**info, **analysis.score_trial(config, models.recognisers(), script, logs, seed)}
 
 
+def run_trial(config: Config, models: Models, trial_id: int, seed: int) -> dict:
+    """One participant at one location: record, then score all models and sweeps."""
+    return _scored_trial(config, models, trial_id, seed, "participant")
+
+
+def calibration_trial(config: Config, models: Models, trial_id: int, seed: int) -> dict:
+    """:func:`run_trial` for a calibration participant: other people (speeds, amplitudes
+    and wave cycles from ``rng(participant_seed, "calibration_participant", ...)``)."""
+    return _scored_trial(config, models, trial_id, seed, "calibration_participant")
+
+
 #: The protocol's batches: the evaluation trials and the calibration trials (other
-#: participants, :func:`analysis.calibration_config`) run the same trial function.
-BATCHES = {"evaluation": run_trial, "calibration": run_trial}
+#: participants; :func:`analysis.calibration_config` drops the noise sweep).
+BATCHES = {"evaluation": run_trial, "calibration": calibration_trial}
 
 
 # ================================================================ episode
@@ -297,17 +312,17 @@ def evaluate(config: Config, models: Models, ctx):
     # gamma and F and do not depend on it.
     calib_out, calib_ok, cal = [], [], None
     if config.calibration_trials > 0:
-        # seeding: the calibration batch's trial seeds are offset by 100_003.
         calib_out = ctx.run(BATCHES["calibration"], analysis.calibration_config(config),
-                            config.calibration_trials, models=models,
-                            desc=f"{NAME} calibration", seed_offset=100_003)
+                            config.calibration_trials, batch="calibration", models=models,
+                            desc=f"{NAME} calibration")
         calib_ok = [o.metrics for o in calib_out if o.ok]
         if calib_ok:
             cal = calibrate(calib_ok, config)
     if cal is not None:
         models = dataclasses.replace(models, online_gamma=cal["gamma"],
                                      online_window=cal["window"])
-    outcomes = ctx.run(BATCHES["evaluation"], config, ctx.n_trials, models=models, desc=NAME)
+    outcomes = ctx.run(BATCHES["evaluation"], config, ctx.n_trials, batch="evaluation",
+                       models=models, desc=NAME)
     ok = [o.metrics for o in outcomes if o.ok]
     n_eval = len(outcomes)
     outcomes = outcomes + calib_out
@@ -323,9 +338,10 @@ def evaluate(config: Config, models: Models, ctx):
 
 
 __all__ = ["BATCHES", "DEFAULT_TRIALS", "MODELS", "NAME", "QUICK_TRIALS", "SUMMARY", "Config",
-           "Handles", "Models", "build_diagram", "calibrate", "clips", "evaluate", "markdown",
-           "occlusion_summary", "offline_features", "online_scores", "run_episode",
-           "run_trial", "shared_object_window", "simulate", "teach", "user_moving"]
+           "Handles", "Models", "build_diagram", "calibrate", "calibration_trial", "clips",
+           "evaluate", "markdown", "occlusion_summary", "offline_features", "online_scores",
+           "run_episode", "run_trial", "shared_object_window", "simulate", "teach",
+           "user_moving"]
 
 
 if __name__ == "__main__":

@@ -17,8 +17,8 @@ from lfd_drake.eval.confusion import count, diagonal_or_none, percent, vote
 from lfd_drake.learning.features.objects import object_distances, object_state
 from lfd_drake.learning.features.skeleton import UserFeatureExtractor, arm_angles
 from lfd_drake.learning.pahmm import decide_series
-from lfd_drake.learning.random import make_rng
 from lfd_drake.learning.segmentation import away_from_rest
+from lfd_drake.seeds import rng
 
 COOPERATIVE = ("take", "give", "wave")
 ROWS = ("take", "give", "wave", "none")
@@ -229,9 +229,8 @@ def offline_features(true_skel, bag_p, errors_scale, seed, occlusion_radius_m=No
     errors = TrackerErrors(noise_scale=errors_scale)
     if occlusion_radius_m is not None:
         errors = replace(errors, occlusion_radius_m=float(occlusion_radius_m))
-    # seeding: streams 23 (noise, dropouts) and 24 (occlusion episodes) of the trial seed.
-    noise = SkeletonNoise(make_rng(seed, 23), CAMERA_P_W, errors,
-                          occlusion_rng=make_rng(seed, 24))
+    noise = SkeletonNoise(rng(seed, "offline_tracker"), CAMERA_P_W, errors,
+                          occlusion_rng=rng(seed, "occlusion"))
     ex = UserFeatureExtractor()
     feats, obj, dist = [], [], []
     for t in range(len(true_skel)):
@@ -411,9 +410,9 @@ def occlusion_summary(rows: list[dict], calib_rows: list[dict], config) -> dict:
 
 
 def calibration_config(config):
-    """The calibration trials' configuration: other participants (another
-    ``participant_seed``: other speeds, amplitudes and wave cycles), no noise sweep."""
-    return replace(config, participant_seed=config.participant_seed + 101, noise_sweep=[])
+    """The calibration trials' configuration: no noise sweep (their other participants
+    come from the ``"calibration_participant"`` stream of ``participant_seed``)."""
+    return replace(config, noise_sweep=[])
 
 
 def summarise(config, models, ok: list[dict], outcomes: list, n_eval: int,

@@ -52,10 +52,11 @@ class Config:
             Dirichlet duration prior on the object HMMs' transitions
             (:func:`~lfd_drake.learning.pahmm.fit_left_right_categorical`; 0: maximum
             likelihood).
-        calibration_trials: Trials of other simulated participants (another
-            ``participant_seed``: other speeds, amplitudes and wave cycles) on which gamma
-            and F are chosen empirically (:func:`calibrate`), as the paper chose its gamma
-            on a separate test set (0: skip). Trials run through heights and locations as
+        calibration_trials: Trials of other simulated participants (the stream
+            ``"calibration_participant"`` of ``participant_seed``: other speeds,
+            amplitudes and wave cycles) on which gamma and F are chosen empirically
+            (:func:`calibrate`), as the paper chose its gamma on a separate test set (0:
+            skip). Trials run through heights and locations as
             the evaluation's do, so the default 15 covers every height at every location
             once (6, the earlier default, covered only the two shortest participants).
     """

@@ -25,7 +25,6 @@ from lfd_drake.config import load_quick
 from lfd_drake.eval.report import Report
 from lfd_drake.learning import lifting
 from lfd_drake.learning.lifting import MODEL_FILE, AdmittanceParams, LiftModels
-from lfd_drake.learning.random import make_rng
 from lfd_drake.partners.lift_partner import BEHAVIOURS, PartnerParams, sample_partner
 from lfd_drake.scenarios.collaborative_lifting import analysis, report
 from lfd_drake.scenarios.collaborative_lifting.analysis import (
@@ -36,6 +35,7 @@ from lfd_drake.scenarios.collaborative_lifting.analysis import (
     trial_plan,
 )
 from lfd_drake.scenarios.collaborative_lifting.report import markdown
+from lfd_drake.seeds import rng
 
 __all__ = ["NAME", "SUMMARY", "DEFAULT_TRIALS", "QUICK_TRIALS", "MODEL_FILE", "Config", "Models",
            "teach", "build_diagram", "run_episode", "BATCHES", "evaluate", "markdown"]
@@ -156,7 +156,8 @@ def build_diagram(config: Config, models: LiftModels | None, *, partner: Partner
                   seed: int, variant: str | None = None, teacher_lead: bool | None = None,
                   teacher_params: dict | None = None, dropouts=(), recording=None):
     """One lift: station, partner, and the learned controller (``variant`` ``gmr``,
-    ``guarded`` or ``hmm``) or the teacher (``teacher_lead``); ``(diagram, LiftHandles)``."""
+    ``guarded`` or ``hmm``) or the teacher (``teacher_lead``); ``(diagram, LiftHandles)``.
+    Each system draws from its own ``rng(seed, name)``: wrist_sensor, partner, teacher."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import Demultiplexer, LogVectorOutput
 
@@ -166,19 +167,16 @@ def build_diagram(config: Config, models: LiftModels | None, *, partner: Partner
 
     if (variant is None) == (teacher_lead is None):
         raise ValueError("give exactly one of variant= or teacher_lead=")
-    # seeding: one generator shared by the sensor, the partner and the teacher
-    rng = make_rng(seed, 7)
     dt = config.control_dt_s
     builder = DiagramBuilder()
-    h = add_lift_station(builder, rng=rng, time_step=config.time_step_s, period=dt,
-                         hand_mass=partner.hand_mass, x0=config.x0_m,
+    h = add_lift_station(builder, rng=rng(seed, "wrist_sensor"), time_step=config.time_step_s,
+                         period=dt, hand_mass=partner.hand_mass, x0=config.x0_m,
                          teleop=teacher_lead is not None, force_noise=config.force_noise_N,
-                         compensate_inertia=config.compensate_inertia, dropouts=dropouts,
-                         share_rng=True)
+                         compensate_inertia=config.compensate_inertia, dropouts=dropouts)
     plant, sensor, rig_state = h.plant, h.sensor, h.rig_state
     support = (0.5 * h.beam_mass + partner.hand_mass) * GRAVITY
     person = builder.AddNamedSystem("partner", LiftPartner(
-        partner, h.hand.index(), support, config.x0_m, rng, period=dt, share_rng=True))
+        partner, h.hand.index(), support, config.x0_m, rng(seed, "partner"), period=dt))
     builder.Connect(rig_state, person.GetInputPort("rig_state"))
     builder.Connect(person.GetOutputPort("spatial_forces"),
                     plant.get_applied_spatial_force_input_port())
@@ -204,8 +202,8 @@ def build_diagram(config: Config, models: LiftModels | None, *, partner: Partner
     else:
         iv = plant.get_joint(plant.GetJointByName("device_x", h.device).index()).velocity_start()
         teacher = builder.AddNamedSystem("teacher", TeleopTeacher(
-            teacher_lead, config.x0_m, plant.num_velocities(), iv, rng, period=dt,
-            share_rng=True, **(teacher_params or {})))
+            teacher_lead, config.x0_m, plant.num_velocities(), iv, rng(seed, "teacher"),
+            period=dt, **(teacher_params or {})))
         builder.Connect(plant.get_state_output_port(h.device),
                         teacher.GetInputPort("device_state"))
         builder.Connect(sensor.GetOutputPort("wrist_force"), teacher.GetInputPort("wrist_force"))
@@ -269,8 +267,8 @@ def demonstrate(config: Config, seed: int, progress: bool = True) -> dict:
     {role: [teaching partner of each lift]}, "true_xd": {role: [rig's true velocity]}}``."""
     from tqdm import tqdm
 
-    rng = make_rng(seed, 1)  # seeding: the demonstration trials
-    partners = [sample_partner(make_rng(seed, 2, i)) for i in range(2)]  # seeding: partners
+    gen = rng(seed, "demonstration")
+    partners = [sample_partner(rng(seed, "teaching_partner", i)) for i in range(2)]
     demos = {"leader": [], "follower": [], "partners": partners,
              "groups": {"leader": [], "follower": []},
              "true_xd": {"leader": [], "follower": []}}
@@ -278,15 +276,15 @@ def demonstrate(config: Config, seed: int, progress: bool = True) -> dict:
             for k in range(config.demo_lifts)]
     for role, j, _ in tqdm(jobs, desc="teleoperated demonstrations", disable=not progress):
         demos["groups"][role].append(j)
-        person = sample_partner(rng, "leader" if role == "follower" else "follower",
+        person = sample_partner(gen, "leader" if role == "follower" else "follower",
                                 base=partners[j])
         teacher = dict(TEACHER)
-        teacher["duration"] *= float(np.exp(rng.normal(0.0, 0.08)))
-        teacher["lift"] += float(rng.normal(0.0, 0.01))
-        teacher["delay"] *= float(np.exp(rng.normal(0.0, 0.15)))
+        teacher["duration"] *= float(np.exp(gen.normal(0.0, 0.08)))
+        teacher["lift"] += float(gen.normal(0.0, 0.01))
+        teacher["delay"] *= float(np.exp(gen.normal(0.0, 0.15)))
         if role == "follower":  # the partner leads to the common target of the task
             person.lift = teacher["lift"]
-        tr = simulate(config, partner=person, seed=int(rng.integers(2**31)), variant=None,
+        tr = simulate(config, partner=person, seed=int(gen.integers(2**63)), variant=None,
                       teacher_lead=(role == "leader"), teacher_params=teacher)
         demos[role].append(analysis.trim(tr))
         demos["true_xd"][role].append(tr["xd_true"][analysis.motion_span(tr)])
@@ -298,17 +296,17 @@ def teach(config: Config, seed: int, progress: bool = True) -> LiftModels:
     demos = demonstrate(config, seed, progress)
     gmr = lifting.fit_role_mixture(demos["leader"], demos["follower"], n_components="bic",
                                    bic_candidates=config.bic_candidates,
-                                   random_state=make_rng(seed, 3))  # seeding: EM of the roles
+                                   random_state=rng(seed, "role_mixture"))
     every = demos["leader"] + demos["follower"]
     k_roles = (int(np.sum(gmr.component_source_ == lifting.LEADER)),
                int(np.sum(gmr.component_source_ == lifting.FOLLOWER)))
     # The teaching partner of every lift is the held-out unit of the guard's calibration.
     held = lifting.heldout_loglik(demos["leader"], demos["follower"], demos["groups"], k_roles,
-                                  random_state=make_rng(seed, 5),  # seeding: folds
+                                  random_state=rng(seed, "guard_folds"),
                                   per_lift=True)
     thr = lifting.guard_threshold(np.concatenate(held), config.guard_quantile, config.guard_margin)
     engage = lifting.cusum_engage_level(held, thr) if config.guard_cusum else 0.0
-    hmm = lifting.fit_role_hmm(gmr, every, random_state=make_rng(seed, 4))  # seeding: Baum-Welch
+    hmm = lifting.fit_role_hmm(gmr, every, random_state=rng(seed, "role_hmm"))
     return LiftModels(gmr=gmr, hmm=hmm, guard_threshold=thr, guard_engage_nats=engage,
                       demos={"leader": demos["leader"], "follower": demos["follower"]},
                       demo_stats=analysis.demo_statistics(config, demos, gmr),
@@ -318,8 +316,9 @@ def teach(config: Config, seed: int, progress: bool = True) -> LiftModels:
 # ------------------------------------------------------------------------------ trials
 def trial_partner(config: Config, trial_id: int, seed: int) -> PartnerParams:
     """The subject of trial ``trial_id`` with this trial's draws (switch times...)."""
-    subject, behaviour = trial_plan(config, trial_id)  # seeding: partner draws (seed, 11)
-    return sample_partner(make_rng(seed, 11), behaviour, base=subject_params(config, subject))
+    subject, behaviour = trial_plan(config, trial_id)
+    return sample_partner(rng(seed, "partner_params"), behaviour,
+                          base=subject_params(config, subject))
 
 
 def trial_traces(config: Config, models: LiftModels, trial_id: int, seed: int,
@@ -352,7 +351,7 @@ def run_episode(config: Config, models: LiftModels, seed: int, out_dir: Path,
     """A follower-then-leader subject lifts with the robot; a force dropout mid-lift."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    partner = sample_partner(make_rng(seed, 20), "follower_to_leader",  # seeding: (seed, 20)
+    partner = sample_partner(rng(seed, "partner_params"), "follower_to_leader",
                              base=subject_params(config, 0))
     kw = dict(partner=partner, seed=seed, variant="guarded", dropouts=[config.dropout])
     if record:
@@ -383,7 +382,8 @@ def run_episode(config: Config, models: LiftModels, seed: int, out_dir: Path,
 
 def evaluate(config: Config, models: LiftModels, ctx):
     """Sec. IV: ``ctx.n_trials`` uninstructed lifts by 13 subjects, plus guard and HMM."""
-    outcomes = ctx.run(run_trial, config, ctx.n_trials, models=models, desc=NAME)
+    outcomes = ctx.run(BATCHES["trials"], config, ctx.n_trials, batch="trials", models=models,
+                       desc=NAME)
     step_us = analysis.controller_step_us(models, config, controller_params(config, models, True))
     metrics = analysis.summarize(config, models, outcomes, step_us)
     figures = report.eval_figures(config, models, [o for o in outcomes if o.ok],

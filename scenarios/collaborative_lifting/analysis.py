@@ -9,8 +9,8 @@ import numpy as np
 from lfd_drake.eval.motion import jerk_of, moving_average
 from lfd_drake.eval.timing import per_row_us
 from lfd_drake.learning.lifting import FOLLOWER, LEADER, AdmittanceLaw, AdmittanceParams, LiftModels
-from lfd_drake.learning.random import make_rng
 from lfd_drake.partners.lift_partner import BEHAVIOURS, PartnerParams, sample_partner
+from lfd_drake.seeds import rng
 
 #: Trials of the full protocol (the abrupt-stop trials are spread over their ids).
 DEFAULT_TRIALS = 71
@@ -27,8 +27,8 @@ def trial_plan(config, trial_id: int) -> tuple[int, str]:
 
     Subjects take turns (``trial_id % n_subjects``); the ``n_abrupt_stop`` abrupt-stop
     trials are spread evenly over the first :data:`DEFAULT_TRIALS` ids; every other trial's
-    behaviour is drawn from ``behaviour_mix`` with the population seed (the subjects were
-    not instructed).
+    behaviour is drawn from ``behaviour_mix`` by ``rng(population_seed, "behaviour",
+    trial_id)`` (the subjects were not instructed).
     """
     subject = trial_id % config.n_subjects
     if config.plan:
@@ -39,15 +39,14 @@ def trial_plan(config, trial_id: int) -> tuple[int, str]:
         return subject, "abrupt_stop"
     names = sorted(config.behaviour_mix)
     p = np.array([config.behaviour_mix[n] for n in names], dtype=float)
-    # seeding: behaviour of an uninstructed trial (population_seed, 1000, trial_id)
-    rng = make_rng(config.population_seed, 1000, trial_id)
-    return subject, names[int(rng.choice(len(names), p=p / p.sum()))]
+    gen = rng(config.population_seed, "behaviour", trial_id)
+    return subject, names[int(gen.choice(len(names), p=p / p.sum()))]
 
 
 def subject_params(config, subject: int) -> PartnerParams:
-    """Person-level parameters of test subject ``subject`` (same in all their trials)."""
-    # seeding: population generator (population_seed, 500, subject)
-    return sample_partner(make_rng(config.population_seed, 500, subject))
+    """Person-level parameters of test subject ``subject`` (same in all their trials), drawn
+    by ``rng(population_seed, "subject", subject)``."""
+    return sample_partner(rng(config.population_seed, "subject", subject))
 
 
 def count_switches(t, p_leader, xd, window_s: float = 0.2, hold_s: float = 0.25,

@@ -72,7 +72,8 @@ class Config:
         n_states: HMM states on all positions; ``n_states_subset`` on ``subset_positions``.
         time_limit_s: Closed-loop time limit per trial.
         random_seed: Seed of the random and centre starts (shared by all drivers).
-        fit_seed: Seed of hmmlearn's initialisation and of the MI estimator.
+        fit_seed: Seed of hmmlearn's initialisation and of the MI estimator, in
+            ``[0, 2**32)`` (hmmlearn's range).
         trained_closed_loop: Trained positions run in closed loop (no repeats).
         n_centre: Closed-loop starts drawn in the centre disc (:func:`centre_position`).
         teacher_reference: Also run the teacher (nominal parameters, seeing the ball)
@@ -123,6 +124,8 @@ class Config:
             raise ValueError(f"time_limit_s must be > 0, got {self.time_limit_s}")
         if self.n_centre < 0:
             raise ValueError(f"n_centre must be >= 0, got {self.n_centre}")
+        if not 0 <= self.fit_seed < 2**32:  # hmmlearn's (and numpy RandomState's) range
+            raise ValueError(f"fit_seed must be in [0, 2**32), got {self.fit_seed}")
         if len(set(self.trained_closed_loop)) != len(self.trained_closed_loop):
             raise ValueError("trained_closed_loop must not repeat a position (its runs are "
                              f"paired by position id), got {self.trained_closed_loop}")
@@ -133,9 +136,9 @@ Models = ContainerModels
 
 # -------------------------------------------------------------------------- teach
 def _demo_task(config: Config, pos_id: int, rep: int, seed: int) -> Demo:
-    from lfd_drake.learning.random import make_rng
+    from lfd_drake.seeds import rng as named_rng
 
-    rng = make_rng(seed, 100 + pos_id, rep)  # seeding: one demonstration's draws
+    rng = named_rng(seed, "demonstration", pos_id, rep)
     params = TeacherParams.sample(rng)
     xy = np.asarray(INITIAL_POSITIONS[pos_id - 1]) + rng.uniform(
         -config.position_jitter_m, config.position_jitter_m, 2)
@@ -274,13 +277,12 @@ def evaluate(config: Config, models: ContainerModels, ctx):
     out = Path(ctx.out_dir)
     loo = leave_one_out(config, models)
     n_random = int(ctx.n_trials or DEFAULT_TRIALS)
-    # seeding: the batches' trial seeds are offset by 1, 2, 3 (unchanged for now)
-    trained = ctx.run(trained_trial, config, len(config.trained_closed_loop),
-                      models=models, desc="closed loop (trained)", seed_offset=1)
-    rand = ctx.run(random_trial, config, n_random, models=models,
-                   desc="closed loop (random)", seed_offset=2)
-    centre = ctx.run(centre_trial, config, config.n_centre, models=models,
-                     desc="closed loop (centre)", seed_offset=3) if config.n_centre else []
+    trained = ctx.run(BATCHES["trained"], config, len(config.trained_closed_loop),
+                      batch="trained", models=models, desc="closed loop (trained)")
+    rand = ctx.run(BATCHES["random"], config, n_random, batch="random", models=models,
+                   desc="closed loop (random)")
+    centre = ctx.run(BATCHES["centre"], config, config.n_centre, batch="centre",
+                     models=models, desc="closed loop (centre)") if config.n_centre else []
     conds = {c: [r for o in outs if o.ok for r in o.metrics["runs"]]
              for c, outs in (("trained", trained), ("random", rand), ("centre", centre))}
     tr, rr = conds["trained"], conds["random"]

@@ -1,8 +1,7 @@
 """``python -m lfd_drake.scenarios.container_emptying {run,evaluate} ...``."""
-
 import sys
 
 from lfd_drake.scenario import scenario_main
-from lfd_drake.scenarios import container_emptying
+from lfd_drake.scenarios import container_emptying as scenario
 
-sys.exit(scenario_main(container_emptying))
+sys.exit(scenario_main(scenario))

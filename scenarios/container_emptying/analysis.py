@@ -11,8 +11,8 @@ from lfd_drake.eval import stats
 from lfd_drake.eval.timing import per_row_us
 from lfd_drake.learning.features.mutual_information import cross_demo_unexplained_variance
 from lfd_drake.learning.gaussian import bhattacharyya_coefficient
-from lfd_drake.learning.random import make_rng
 from lfd_drake.partners.haptic_teacher import HOLE_SIDE, HOLE_XY, INNER_HALF
+from lfd_drake.seeds import rng
 
 #: Ball mass (kg), as in the ``ball`` model.
 BALL_MASS = 0.05
@@ -71,12 +71,13 @@ def random_position(config, index: int) -> np.ndarray:
     """Random initial position ``index`` (uniform on the floor, away from the hole).
 
     Rejected: starts within 2 cm of the hole's span, i.e. ``|x - x_hole| < 0.045`` and
-    ``y > 0.03`` for the hole against the +y wall.
+    ``y > 0.03`` for the hole against the +y wall. Drawn from
+    ``rng(random_seed, "random_start", index)`` (:func:`lfd_drake.seeds.rng`).
     """
-    rng = make_rng(config.random_seed, index)  # seeding: random start stream
+    gen = rng(config.random_seed, "random_start", index)
     half = HOLE_SIDE / 2
     while True:
-        xy = rng.uniform(-0.075, 0.075, 2)
+        xy = gen.uniform(-0.075, 0.075, 2)
         if not (abs(xy[0] - HOLE_XY[0]) < half + 0.02 and xy[1] > HOLE_XY[1] - half - 0.02):
             return xy
 
@@ -101,14 +102,12 @@ def centre_radius(config) -> float:
 def centre_position(config, index: int) -> np.ndarray:
     """Centre start ``index``: uniform in the disc of :func:`centre_radius` at the centre.
 
-    Seeded by ``(random_seed, index, 1)``, a stream separate from :func:`random_position`'s
-    ``(random_seed, index)`` (a stream path ending in zeros equals the shorter path, see
-    :func:`~lfd_drake.learning.random.make_rng`: the earlier ``(random_seed, 1, index)``
-    made centre start 0 the same draws as random start 1).
+    Drawn from ``rng(random_seed, "centre_start", index)``, a stream separate from
+    :func:`random_position`'s ``"random_start"``.
     """
-    rng = make_rng(config.random_seed, index, 1)  # seeding: centre start stream
-    r = centre_radius(config) * np.sqrt(rng.uniform())
-    phi = rng.uniform(0.0, 2 * np.pi)
+    gen = rng(config.random_seed, "centre_start", index)
+    r = centre_radius(config) * np.sqrt(gen.uniform())
+    phi = gen.uniform(0.0, 2 * np.pi)
     return np.array([r * np.cos(phi), r * np.sin(phi)])
 
 

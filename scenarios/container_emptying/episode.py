@@ -43,37 +43,38 @@ class Handles:
 
 
 # ------------------------------------------------------------------------- diagram
-def build_diagram(config, models=None, *, driver: str,
-                  rng: np.random.Generator, teacher_params: TeacherParams | None = None,
-                  dropout_prob: float = 0.0, recording=None):
+def build_diagram(config, models=None, *, driver: str, seed: int,
+                  teacher_params: TeacherParams | None = None, dropout_prob: float = 0.0,
+                  recording=None):
     """The station with a teacher (``driver="teacher"``) or a learned policy (``"gmra"``,
-    ``"gmr"``) closing the loop; ``rng`` draws the sensor noise (and the teacher's
-    tremor, from the same generator). Returns ``(diagram, Handles)``."""
+    ``"gmr"``) closing the loop. The F/T sensor draws from ``rng(seed, "ft_sensor")``, the
+    teacher's tremor from ``rng(seed, "teacher")`` (:func:`lfd_drake.seeds.rng`).
+    Returns ``(diagram, Handles)``."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
 
+    from lfd_drake.seeds import rng
     from lfd_drake.systems.learners.wrench_policy import GMRaPolicy, GMRPolicy
     from lfd_drake.systems.partners.haptic_teacher import HapticTeacher
     from lfd_drake.systems.stations.container import MakeContainerStation
 
     if driver not in ("teacher", "gmra", "gmr"):
         raise ValueError(f"driver must be 'teacher', 'gmra' or 'gmr', got {driver!r}")
-    shared = driver == "teacher"  # seeding: sensor and teacher share one generator
     builder = DiagramBuilder()
     station_diagram, st = MakeContainerStation(
-        rng, time_step=config.time_step_s, sensor_period=config.sensor_period_s,
+        rng(seed, "ft_sensor"), time_step=config.time_step_s, sensor_period=config.sensor_period_s,
         noise_torque=config.noise_torque, noise_force=config.noise_force,
         vibration_gain=config.vibration_gain, dropout_prob=dropout_prob,
         start_s=config.settle_s, cutoff_hz=config.cutoff_hz,
-        filter_order=config.filter_order, rng_in_context=not shared, recording=recording)
+        filter_order=config.filter_order, recording=recording)
     station = builder.AddNamedSystem("station", station_diagram)
     wrench = station.GetOutputPort("wrench")
-    if shared:
+    if driver == "teacher":
         hole_xy = st.plant.GetFrameByName("hole", st.box).GetFixedPoseInBodyFrame() \
             .translation()[:2]
         ctrl = builder.AddNamedSystem("teacher", HapticTeacher(
             st.plant, st.arm, st.mount, st.ball, teacher_params or TeacherParams(),
-            config.control_period_s, rng, hole_xy=hole_xy, rng_in_context=False))
+            config.control_period_s, rng(seed, "teacher"), hole_xy=hole_xy))
         builder.Connect(station.GetOutputPort("plant_state"), ctrl.get_input_port(0))
         builder.Connect(wrench, ctrl.get_input_port(1))
     else:
@@ -102,10 +103,7 @@ def simulate(config, *, driver: str, start_xy, seed: int, models=None,
     from pydrake.math import RigidTransform
     from pydrake.systems.analysis import Simulator
 
-    from lfd_drake.learning.random import make_rng
-
-    rng = make_rng(seed, 1)  # seeding: the episode's sensor (and tremor) generator
-    diagram, h = build_diagram(config, models, driver=driver, rng=rng,
+    diagram, h = build_diagram(config, models, driver=driver, seed=seed,
                                teacher_params=teacher_params, dropout_prob=dropout_prob,
                                recording=recording)
     plant, mount, ball = h.plant, h.mount, h.ball

@@ -6,13 +6,12 @@ import numpy as np
 import pytest
 
 from lfd_drake.learning.lifting import LiftingGMR, fit_role_mixture
-from lfd_drake.learning.random import make_rng
 
 
 def test_guard_threshold_from_held_out_partners():
     from lfd_drake.learning.lifting import guard_threshold, heldout_loglik
 
-    rng = make_rng(4)
+    rng = np.random.default_rng(4)
 
     def lift(shift):
         n = 150

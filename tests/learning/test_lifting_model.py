@@ -7,7 +7,6 @@ import pytest
 
 from lfd_drake.learning.gmr import GMR
 from lfd_drake.learning.lifting import load_lifting_model, save_lifting_model
-from lfd_drake.learning.random import make_rng
 
 
 def _random_mixture(rng, k=4):
@@ -26,7 +25,7 @@ def test_model_file_roundtrip(tmp_path):
     from lfd_drake.learning.lifting import LIFTING_FORMAT, GuardCalibration
     from lfd_drake.learning.serialization import ModelFileError, load_arrays, save_arrays
 
-    g = _random_mixture(make_rng(2))
+    g = _random_mixture(np.random.default_rng(2))
     hmm = (np.full(4, 0.25), np.full((4, 4), 0.25))
     guard = GuardCalibration(-3.5, 41.25, 1.1)
     path = save_lifting_model(tmp_path / "lift", g, hmm, guard,
@@ -86,7 +85,7 @@ def test_lift_models_save_load_directory_and_file(tmp_path):
     from lfd_drake.learning.lifting import MODEL_FILE, LiftModels
     from lfd_drake.learning.serialization import load_arrays
 
-    m = _lift_models(make_rng(8))
+    m = _lift_models(np.random.default_rng(8))
     assert m.save(tmp_path) == [MODEL_FILE]
     assert load_arrays(tmp_path / MODEL_FILE, "LiftingModel")[1]["lifting_format"] == 2
     assert m.save(tmp_path / "other.npz") == ["other.npz"]
@@ -104,7 +103,7 @@ def test_lift_models_save_load_directory_and_file(tmp_path):
 def test_admittance_params_from_the_model():
     from lfd_drake.learning.lifting import AdmittanceParams, admittance_params
 
-    m = _lift_models(make_rng(9))
+    m = _lift_models(np.random.default_rng(9))
     base = AdmittanceParams(kp=5.0, guard_quiet_force=2.0)
     p = admittance_params(m, base, guard=True)
     assert (p.kp, p.guard_quiet_force) == (5.0, 2.0) and p.guard

@@ -8,7 +8,6 @@ import pytest
 
 from lfd_drake.learning.gmr import GMR
 from lfd_drake.learning.lifting import LEADER, LiftingGMR, fit_role_mixture
-from lfd_drake.learning.random import make_rng
 
 
 def _random_mixture(rng, k=4):
@@ -46,7 +45,7 @@ def test_single_gaussian_conditional_mean_and_variance():
 def test_gmr_matches_gmr_package_on_random_mixture():
     from gmr import GMM
 
-    rng = make_rng(5)
+    rng = np.random.default_rng(5)
     g = _random_mixture(rng)
     ref = GMM(n_components=4, priors=g.weights_, means=g.means_, covariances=g.covariances_)
     model = LiftingGMR(g, mode="input")
@@ -64,7 +63,7 @@ def test_gmr_matches_gmr_package_on_random_mixture():
 
 def test_tick_fast_path_equals_query():
     """The per-tick (5K x 10) mat-vec path gives the same numbers as the reference query."""
-    rng = make_rng(6)
+    rng = np.random.default_rng(6)
     g = _random_mixture(rng)
     pts = g.means_[rng.integers(0, 4, 50)] + rng.normal(0, 1, (50, 3)) * [0.1, 0.1, 3.0]
     w = rng.dirichlet(np.ones(4))
@@ -83,7 +82,7 @@ def test_tick_fast_path_equals_query():
                                    [model.log_likelihood(p) for p in pts], rtol=1e-12)
 
 def test_role_split_and_merge_priors():
-    rng = make_rng(1)
+    rng = np.random.default_rng(1)
     lead = [np.column_stack([np.linspace(0.8, 1.1, 200), rng.normal(0.2, 0.02, 200),
                              rng.normal(-4, 0.5, 200)])]
     foll = [np.column_stack([np.linspace(0.8, 1.1, 200), rng.normal(0.2, 0.02, 200),

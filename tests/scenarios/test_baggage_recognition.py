@@ -282,3 +282,20 @@ def test_contract_and_models_save_load(models, tmp_path):
     assert back.online_pahmm() is back.pahmm
     cal = sc.Models(**{**vars(back), "online_gamma": 1.0, "online_window": 60})
     assert (cal.online_pahmm().gamma, cal.online_pahmm().window) == (1.0, 60)
+
+
+def test_calibration_participants_are_a_named_population_of_their_own():
+    """Calibration participants come from the ``"calibration_participant"`` stream of
+    ``participant_seed``, not from an offset seed (``participant_seed + 101`` was the
+    evaluation population of another ``participant_seed``)."""
+    import dataclasses
+
+    cfg = sc.Config.quick()
+    assert sc.BATCHES["calibration"] is sc.calibration_trial
+    styles = {}
+    for seed in range(cfg.participant_seed, cfg.participant_seed + 102):
+        c = dataclasses.replace(cfg, participant_seed=seed)
+        for group in ("participant", "calibration_participant"):
+            perf = sc._participant(c, 0, group)[0]
+            styles[seed, group] = (perf.speed, perf.amplitude)
+    assert len(set(styles.values())) == len(styles)

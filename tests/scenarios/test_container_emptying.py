@@ -61,7 +61,7 @@ def test_config_validation():
     with pytest.raises(ValueError, match="position ids"):
         ce.Config(positions=(0, 3))
     with pytest.raises(ValueError, match="driver"):
-        ce.build_diagram(ce.Config.quick(), None, driver="robot", rng=np.random.default_rng(0))
+        ce.build_diagram(ce.Config.quick(), None, driver="robot", seed=0)
 
 
 def test_teacher_demonstrations_empty_the_box_with_wrist_joints(small_models):
@@ -228,10 +228,10 @@ def test_centre_starts_lie_in_the_derived_disc_and_are_seeded():
     assert not np.allclose(A.centre_position(cfg, 7), A.centre_position(other, 7))
     # No centre start reuses a random start's draws: rebuild each centre start from the
     # first two uniforms of every random-start stream (the polar map centre_position uses).
-    from lfd_drake.learning.random import make_rng
+    from lfd_drake.seeds import rng
 
     for j in range(40):
-        u = make_rng(cfg.random_seed, j).uniform(size=2)
+        u = rng(cfg.random_seed, "random_start", j).uniform(size=2)
         rebuilt = r * np.sqrt(u[0]) * np.array([np.cos(2 * np.pi * u[1]),
                                                 np.sin(2 * np.pi * u[1])])
         assert not np.any(np.all(np.isclose(xy[:40], rebuilt), axis=1)), j

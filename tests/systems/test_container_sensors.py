@@ -42,7 +42,6 @@ def _arm_with_box(ball_xy=None, dq=None):
 
 
 def _static_sensor(dq=None):
-    from lfd_drake.learning.random import make_rng
     from lfd_drake.systems.posture import add_posture_hold
     from lfd_drake.systems.sensors.force_torque import ForceTorqueSensor
     from lfd_drake.systems.signals.feedforward import GravityFeedforward
@@ -51,7 +50,7 @@ def _static_sensor(dq=None):
     builder, plant, arm, box, _, q0 = _arm_with_box(dq=dq)
     weld = plant.GetJointByName("flange_welds_to_container", box)
     sensor = builder.AddNamedSystem("ft", ForceTorqueSensor(
-        plant, weld, arm, 1e-3, make_rng(0), noise_torque=0.0, noise_force=0.0,
+        plant, weld, arm, 1e-3, np.random.default_rng(0), noise_torque=0.0, noise_force=0.0,
         vibration_gain=0.0))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
     builder.Connect(plant.get_state_output_port(arm), sensor.get_input_port(1))
@@ -90,12 +89,12 @@ def test_ft_weld_reading_of_static_box_equals_its_weight():
 
 
 def test_sensor_reads_nan_before_the_first_plant_step():
-    from lfd_drake.learning.random import make_rng
     from lfd_drake.systems.sensors.force_torque import ForceTorqueSensor
 
     builder, plant, arm, box, _, _ = _arm_with_box()
     weld = plant.GetJointByName("flange_welds_to_container", box)
-    sensor = builder.AddSystem(ForceTorqueSensor(plant, weld, arm, 1e-3, make_rng(0)))
+    sensor = builder.AddSystem(ForceTorqueSensor(plant, weld, arm, 1e-3,
+                                                 np.random.default_rng(0)))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
     builder.Connect(plant.get_state_output_port(arm), sensor.get_input_port(1))
     diagram = builder.Build()

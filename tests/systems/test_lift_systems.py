@@ -8,7 +8,6 @@ import pytest
 
 from lfd_drake.learning.gmr import GMR
 from lfd_drake.learning.lifting import AdmittanceLaw, AdmittanceParams, LiftingGMR
-from lfd_drake.learning.random import make_rng
 from lfd_drake.partners.lift_partner import PartnerParams
 
 
@@ -70,7 +69,7 @@ def test_wrist_sensor_reads_weld_force():
     plant = h.plant
     src = b.AddSystem(ConstantVectorSource([0.8, 0.0]))
     b.Connect(src.get_output_port(), plant.get_desired_state_input_port(h.rig))
-    sensor = b.AddSystem(WristSensor(h.weld, h.beam_mass, make_rng(0), force_noise=0.0,
+    sensor = b.AddSystem(WristSensor(h.weld, h.beam_mass, np.random.default_rng(0), force_noise=0.0,
                                      position_noise=0.0, velocity_noise=0.0))
     b.Connect(plant.get_state_output_port(h.rig), sensor.GetInputPort("rig_state"))
     b.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))
@@ -82,7 +81,7 @@ def test_wrist_sensor_reads_weld_force():
                                                    follower_damping=1e-6,
                                                    follower_damping_min=1e-6),
                                      h.hand.index(), (0.5 * h.beam_mass + 1.0) * GRAVITY,
-                                     0.8, make_rng(1)))
+                                     0.8, np.random.default_rng(1)))
     b.Connect(plant.get_state_output_port(h.rig), person.GetInputPort("rig_state"))
     b.Connect(person.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port())
     d = b.Build()
@@ -146,7 +145,7 @@ def test_partner_figure_arm_ik_reaches_the_beam_end(height_m):
         assert p_E[2] == pytest.approx(z)
         if height_m <= 1.75:
             assert np.linalg.norm(p_H - p_E) < 1e-3
-    rng = make_rng(3, 1)
+    rng = np.random.default_rng([3, 1])
     _, p_S = _hand_and_shoulder(f, fig.positions_for(end0))
     reach = f["figure"]._f["l_upper"] + f["figure"]._f["l_lower"]
     for _ in range(20):  # random reachable targets in the arm's plane
@@ -209,13 +208,14 @@ def _advance_cloned(system_factory, fix_inputs, n_before=7, n_after=9):
 
 
 def test_context_clone_mid_run_replays_identically():
-    """The Context rule: every mutable state of the controller, the wrist sensor and the
-    partner (filter state, latches, forward variable, the generators) lives in the Context,
-    so a context cloned mid-run and advanced again gives the same outputs bit for bit."""
+    """The Context rule: every mutable state of the controller, the wrist sensor, the
+    partner and the teacher (filter state, latches, forward variable, the generators) lives
+    in the Context, so a context cloned mid-run and advanced again gives the same outputs
+    bit for bit."""
     from pydrake.multibody.math import SpatialForce
 
     from lfd_drake.systems.learners.admittance import GMRAdmittanceController
-    from lfd_drake.systems.partners.lift import LiftPartner
+    from lfd_drake.systems.partners.lift import LiftPartner, TeleopTeacher
     from lfd_drake.systems.sensors.wrist_force import WristSensor
 
     model = _toy_model()
@@ -238,8 +238,8 @@ def test_context_clone_mid_run_replays_identically():
             c, [SpatialForce(np.zeros(3), np.array([0.0, 0.0, -12.0]))])
         s.GetInputPort("rig_acceleration").FixValue(c, [0.0])
 
-    a, b = _advance_cloned(lambda: WristSensor(0, 2.5, make_rng(3), force_cutoff_hz=20.0),
-                           fix_sensor)
+    a, b = _advance_cloned(
+        lambda: WristSensor(0, 2.5, np.random.default_rng(3), force_cutoff_hz=20.0), fix_sensor)
     np.testing.assert_array_equal(a, b)
     assert np.ptp(a[:, 2]) > 0.0  # noisy force samples
     person = PartnerParams(behaviour="leader", delay=0.0, tremor=0.5)
@@ -249,30 +249,37 @@ def test_context_clone_mid_run_replays_identically():
 
     from pydrake.multibody.tree import BodyIndex
 
-    a, b = _advance_cloned(lambda: LiftPartner(person, BodyIndex(1), 20.0, 0.8, make_rng(4)),
-                           fix_partner)
+    a, b = _advance_cloned(
+        lambda: LiftPartner(person, BodyIndex(1), 20.0, 0.8, np.random.default_rng(4)), fix_partner)
     np.testing.assert_array_equal(a, b)
     assert np.ptp(a[:, 0]) > 0.0
-    # The own generator (in the Context) draws exactly what the generator itself would, and
-    # leaves the caller's untouched; a shared one (share_rng=True) is the caller's, drawn
-    # outside the Context (the scenario's sensor, partner and teacher share one).
-    own_rng, shared_rng = make_rng(3), make_rng(3)
+    # The teacher's tremor generator is in its Context too.
+    def fix_teacher(s, c):
+        s.GetInputPort("device_state").FixValue(c, [0.01, 0.02])
+        s.GetInputPort("wrist_force").FixValue(c, [3.0])
+
+    a, b = _advance_cloned(lambda: TeleopTeacher(True, 0.8, 3, 1, np.random.default_rng(6),
+                                                 tremor=0.5), fix_teacher)
+    np.testing.assert_array_equal(a, b)
+    assert np.ptp(a[:, -2]) > 0.0  # the device force carries the tremor
+    # The generator in the Context draws exactly what the given generator itself would, and
+    # leaves the caller's untouched.
+    own_rng, ref = np.random.default_rng(3), np.random.default_rng(3)
     before = own_rng.bit_generator.state
-    seq = {}
-    for share, rng in ((False, own_rng), (True, shared_rng)):
-        sensor = WristSensor(0, 2.5, rng, share_rng=share)
-        ctx = sensor.CreateDefaultContext()
-        fix_sensor(sensor, ctx)
-        out = []
-        for _ in range(5):
-            new = sensor.EvalUniquePeriodicDiscreteUpdate(ctx)
-            for i in range(new.num_groups()):
-                ctx.SetDiscreteState(i, new.get_vector(i).CopyToVector())
-            out.append(sensor.GetOutputPort("measurement").Eval(ctx).copy())
-        seq[share] = np.array(out)
-    np.testing.assert_array_equal(seq[False], seq[True])
+    sensor = WristSensor(0, 2.5, own_rng)
+    ctx = sensor.CreateDefaultContext()
+    fix_sensor(sensor, ctx)
+    out = []
+    for _ in range(5):
+        new = sensor.EvalUniquePeriodicDiscreteUpdate(ctx)
+        for i in range(new.num_groups()):
+            ctx.SetDiscreteState(i, new.get_vector(i).CopyToVector())
+        out.append(sensor.GetOutputPort("measurement").Eval(ctx).copy())
+    draws = np.array([ref.standard_normal(3) for _ in range(5)])
+    out = np.array(out)
+    np.testing.assert_array_equal(out[:, 0], 0.8 + 2e-4 * draws[:, 0])
+    np.testing.assert_array_equal(out[:, 1], 0.0 + 2e-3 * draws[:, 1])
     assert own_rng.bit_generator.state == before
-    assert shared_rng.bit_generator.state != before
 
 
 def test_lift_station_wires_the_wrist_sensor():
@@ -286,14 +293,14 @@ def test_lift_station_wires_the_wrist_sensor():
     from lfd_drake.systems.stations.lift import GRAVITY, LiftStation, add_lift_station
 
     b = DiagramBuilder()
-    h = add_lift_station(b, rng=make_rng(0), force_noise=0.0, sampled_outputs=False)
+    h = add_lift_station(b, rng=np.random.default_rng(0), force_noise=0.0, sampled_outputs=False)
     assert isinstance(h, LiftStation) and h.sensor.get_name() == "wrist_sensor"
     src = b.AddSystem(ConstantVectorSource([0.8, 0.0]))
     b.Connect(src.get_output_port(), h.plant.get_desired_state_input_port(h.rig))
     person = b.AddSystem(LiftPartner(PartnerParams(behaviour="follower", cue_force=0.0,
                                                    delay=0.0, tremor=0.0),
                                      h.hand.index(), (0.5 * h.beam_mass + 1.0) * GRAVITY,
-                                     0.8, make_rng(1)))
+                                     0.8, np.random.default_rng(1)))
     b.Connect(h.rig_state, person.GetInputPort("rig_state"))
     b.Connect(person.GetOutputPort("spatial_forces"),
               h.plant.get_applied_spatial_force_input_port())

@@ -251,10 +251,10 @@ def fit_role_hmm(gmr: GMR, demos, random_state=None, n_iter: int = 20):
 
     arrs = [check_samples(d) for d in demos]
     k = gmr.n_components_
-    # seeding: one int drawn from the caller's generator (or seed) for hmmlearn
-    seed = None if random_state is None else int(np.random.default_rng(
-        random_state).integers(2**31 - 1)) if not isinstance(
-        random_state, np.random.Generator) else int(random_state.integers(2**31 - 1))
+    # hmmlearn's seed: one int drawn from the caller's generator (``default_rng`` returns a
+    # Generator unchanged) or from a generator of the caller's int seed, any int >= 0.
+    seed = None if random_state is None else int(
+        np.random.default_rng(random_state).integers(2**31 - 1))
     hmm = GaussianHMM(n_components=k, covariance_type="full", init_params="", params="st",
                       n_iter=n_iter, random_state=seed)
     hmm.startprob_ = gmr.weights_.copy()

@@ -55,23 +55,21 @@ class HapticTeacher(LeafSystem):
             and the ball body.
         params: :class:`~lfd_drake.partners.haptic_teacher.TeacherParams`.
         period: Control period (s).
-        rng: Generator (PCG64) for the tremor.
+        rng: The teacher's own generator (PCG64; e.g. ``lfd_drake.seeds.rng(seed,
+            "teacher")``) for the tremor; its state is copied into the Context.
         hole_xy: Hole centre in the container frame (m), e.g. from the model's ``hole``
             frame; its wall is found by :func:`~lfd_drake.partners.haptic_teacher.hole_wall`.
         hole_side: Side of the square hole (m).
         joint_weights: Penalty weights of the six joints in the least-squares solve.
         w_lin: Weight of the keep-in-place rows (per m/s vs rad/s).
         damping: Damping of the least-squares solve.
-        rng_in_context: Keep the generator's state in the Context (default). ``False``
-            draws from ``rng`` itself, for a generator shared with another system (e.g. the
-            F/T sensor of the same demonstration).
     """
 
     def __init__(self, plant, arm, container_frame, ball_body, params: TeacherParams,
                  period: float, rng: np.random.Generator, hole_xy=HOLE_XY,
                  hole_side: float = HOLE_SIDE,
                  joint_weights=(3.0, 3.0, 3.0, 1.0, 1.0, 1.0), w_lin: float = 0.5,
-                 damping: float = 0.02, rng_in_context: bool = True):
+                 damping: float = 0.02):
         LeafSystem.__init__(self)
         self._plant = plant
         self._frame = container_frame
@@ -85,17 +83,13 @@ class HapticTeacher(LeafSystem):
         self._Wq = np.diag(np.asarray(joint_weights, dtype=float))
         self._w_lin = float(w_lin)
         self._damping = float(damping)
-        # seeding: the caller's generator continues here (shared when rng_in_context=False)
-        self._shared_rng = None if rng_in_context else rng
-        self._gen = GeneratorState()
+        self._gen = GeneratorState()  # scratch generator of one update; state in the Context
         n = self._n
         # state: [omega (n), phase, along direction (+-1, 0 unset), tremor (3),
-        #         R_WC0 set (0/1), R_WC0 (9, row-major), generator (with rng_in_context)]
+        #         R_WC0 set (0/1), R_WC0 (9, row-major), generator (GeneratorState.SIZE)]
         self._i_r0 = n + 5
         self._i_rng = n + 15
-        self._x0 = np.zeros(self._i_rng)
-        if rng_in_context:
-            self._x0 = np.concatenate([self._x0, GeneratorState.pack(rng)])
+        self._x0 = np.concatenate([np.zeros(self._i_rng), GeneratorState.pack(rng)])
         self._state = self.DeclareDiscreteState(self._x0)
         self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
         self.DeclareVectorInputPort("felt_wrench", 6)
@@ -139,12 +133,8 @@ class HapticTeacher(LeafSystem):
             R_target = R_WC0 @ RotationMatrix.MakeXRotation(roll) @ \
                 RotationMatrix.MakeYRotation(pitch)
             err = (R_target @ X_WC.rotation().inverse()).ToAngleAxis()
-            if self._shared_rng is None:
-                rng = self._gen.load(s[self._i_rng:])
-                noise = rng.standard_normal(3)
-                s[self._i_rng:] = self._gen.dump()
-            else:
-                noise = self._shared_rng.standard_normal(3)
+            noise = self._gen.load(s[self._i_rng:]).standard_normal(3)
+            s[self._i_rng:] = self._gen.dump()
             w, s[n + 2:n + 5] = law.rate_command(err.angle(), err.axis(), s[n + 2:n + 5], noise)
             omega = self._solve(w)
         s[:n] = omega

@@ -31,11 +31,9 @@ FORCE_SCALE = 0.3
 
 
 def _draw_normal(system, context, discrete_state) -> float:
-    """One standard normal draw from ``system``'s generator: the shared one, or its own whose
-    state is the discrete-state group ``system._rng`` (read from ``context``, written to
+    """One standard normal draw from ``system``'s own generator, whose state is the
+    discrete-state group ``system._rng`` (read from ``context``, written to
     ``discrete_state``)."""
-    if system._gen is None:
-        return system._shared_rng.normal()
     value = system._gen.load(context.get_discrete_state(system._rng).value()).normal()
     discrete_state.get_mutable_vector(system._rng).SetFromVector(system._gen.dump())
     return value
@@ -49,9 +47,9 @@ class LiftPartner(LeafSystem):
     tremor (Gaussian, ``params.tremor``), updated every ``period`` and applied to the hand
     body through ``ExternallyAppliedSpatialForce``. ``interaction_force`` (without the
     support) is a state output port; the memory of :func:`~lfd_drake.partners.lift_partner.
-    partner_force` and the tremor generator's state are discrete state (unless
-    ``share_rng``); ``spatial_forces`` depends only on that state, so the
-    plant's once-per-step read recomputes it only after an update.
+    partner_force` and the tremor generator's state are discrete state; ``spatial_forces``
+    depends only on that state, so the plant's once-per-step read recomputes it only after
+    an update.
 
     .. pydrake_system::
 
@@ -67,14 +65,13 @@ class LiftPartner(LeafSystem):
         hand_body_index: Body the force acts on.
         support: Weight support (N).
         x_start: Start height of the lift (m).
-        rng: ``numpy.random.Generator`` (tremor).
+        rng: This partner's ``numpy.random.Generator`` (tremor), e.g.
+            ``lfd_drake.seeds.rng(seed, "partner")``; its state is copied into the Context.
         period: Update period (s).
-        share_rng: Keep a reference to ``rng`` instead of a copy in the Context (see
-            :class:`~lfd_drake.systems.sensors.wrist_force.WristSensor`).
     """
 
     def __init__(self, params: PartnerParams, hand_body_index, support: float, x_start: float,
-                 rng: np.random.Generator, period: float = 0.005, share_rng: bool = False):
+                 rng: np.random.Generator, period: float = 0.005):
         super().__init__()
         if not isinstance(params, PartnerParams):
             raise TypeError(f"params must be PartnerParams, got {type(params).__name__}")
@@ -82,8 +79,8 @@ class LiftPartner(LeafSystem):
         self._body = hand_body_index
         self._support = float(support)
         self._x_start = float(x_start)
-        self._shared_rng, self._gen = (rng, None) if share_rng else (None, GeneratorState())
-        self._rng = None if share_rng else self.DeclareDiscreteState(GeneratorState.pack(rng))
+        self._gen = GeneratorState()
+        self._rng = self.DeclareDiscreteState(GeneratorState.pack(rng))
         self._in = self.DeclareVectorInputPort("rig_state", 2)
         self._force = self.DeclareDiscreteState(1)
         self._memory = self.DeclareDiscreteState(np.array([-1.0, np.nan, np.nan]))
@@ -137,17 +134,15 @@ class TeleopTeacher(LeafSystem):
         x0: Robot height at device position 0.
         nv: Number of plant velocities; ``device_v_index`` is the device's.
         stiffness, damping, follower_damping, duration, lift, delay: Teacher parameters.
-        rng: Generator for the teacher's hand tremor (``tremor`` N).
+        rng: The teacher's own generator for the hand tremor (``tremor`` N), e.g.
+            ``lfd_drake.seeds.rng(seed, "teacher")``; its state is copied into the Context.
         period: Update period (s).
-        share_rng: Keep a reference to ``rng`` instead of a copy in the Context (see
-            :class:`~lfd_drake.systems.sensors.wrist_force.WristSensor`).
     """
 
     def __init__(self, lead: bool, x0: float, nv: int, device_v_index: int,
                  rng: np.random.Generator, stiffness: float = 60.0, damping: float = 12.0,
                  follower_damping: float = 9.0, duration: float = 2.0, lift: float = 0.3,
-                 delay: float = 0.3, tremor: float = 0.05, period: float = 0.005,
-                 share_rng: bool = False):
+                 delay: float = 0.3, tremor: float = 0.05, period: float = 0.005):
         super().__init__()
         self.lead = bool(lead)
         self._x0 = float(x0)
@@ -155,8 +150,8 @@ class TeleopTeacher(LeafSystem):
         self._k, self._b, self._bf = stiffness, damping, follower_damping
         self._dur, self._lift, self._delay = duration, lift, delay
         self._tremor = tremor
-        self._shared_rng, self._gen = (rng, None) if share_rng else (None, GeneratorState())
-        self._rng = None if share_rng else self.DeclareDiscreteState(GeneratorState.pack(rng))
+        self._gen = GeneratorState()
+        self._rng = self.DeclareDiscreteState(GeneratorState.pack(rng))
         self.DeclareVectorInputPort("device_state", 2)
         self.DeclareVectorInputPort("wrist_force", 1)
         self._state = self.DeclareDiscreteState(2)  # [device force, last good wrist force]

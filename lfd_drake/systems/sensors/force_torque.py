@@ -42,8 +42,8 @@ class ForceTorqueSensor(LeafSystem):
     * dropouts: with probability ``dropout_prob`` per sample a dropout of
       ``dropout_len`` samples starts, during which the output is all-NaN.
 
-    All state (reading, resonator, previous arm velocity, dropout countdown and, with
-    ``rng_in_context``, the generator) is discrete state of the Context.
+    All state (reading, resonator, previous arm velocity, dropout countdown and the
+    generator) is discrete state of the Context, so a cloned Context replays the same draws.
 
     .. pydrake_system::
 
@@ -59,8 +59,10 @@ class ForceTorqueSensor(LeafSystem):
         weld: The weld joint (``plant.GetJointByName(...)``).
         arm: Model instance of the arm (its velocities excite the vibration).
         period: Sample period (s).
-        rng: ``numpy.random.Generator`` (PCG64) for vibration direction, noise and
-            dropouts. The direction is drawn at construction.
+        rng: This sensor's own ``numpy.random.Generator`` (PCG64; e.g.
+            ``lfd_drake.seeds.rng(seed, "ft_sensor")``) for vibration direction, noise and
+            dropouts. The direction is drawn from it at construction; its state after that
+            draw is copied into the Context (noise and dropouts).
         noise_torque, noise_force: Noise standard deviations (N m, N).
         vibration_hz, vibration_zeta, vibration_gain: Resonator (gain: wrench per unit of
             resonator state, split over the channels by a random unit direction scaled
@@ -68,17 +70,13 @@ class ForceTorqueSensor(LeafSystem):
         dropout_prob, dropout_len: Dropout model.
         start_s: The reading stream starts at this time (s); before it the output is
             all-NaN (e.g. while a ball released at ``t = 0`` settles).
-        rng_in_context: Keep the generator's state in the Context (default; a cloned
-            Context then replays the same draws). ``False`` draws from ``rng`` itself, for
-            a generator shared with another system (the draws interleave; such a diagram
-            is not reproducible from a cloned Context).
     """
 
     def __init__(self, plant, weld, arm, period: float, rng: np.random.Generator,
                  noise_torque: float = 2e-3, noise_force: float = 0.05,
                  vibration_hz: float = 18.0, vibration_zeta: float = 0.05,
                  vibration_gain: float = 0.02, dropout_prob: float = 0.0,
-                 dropout_len: int = 20, start_s: float = 0.0, rng_in_context: bool = True):
+                 dropout_len: int = 20, start_s: float = 0.0):
         LeafSystem.__init__(self)
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period!r}")
@@ -96,21 +94,18 @@ class ForceTorqueSensor(LeafSystem):
         self._dropout_prob = float(dropout_prob)
         self._dropout_len = int(dropout_len)
         self._start = float(start_s)
-        # seeding: the caller's generator (after the direction draw) continues here
-        self._shared_rng = None if rng_in_context else rng
-        self._gen = GeneratorState()
+        self._gen = GeneratorState()  # scratch generator of one update; state in the Context
         self.DeclareAbstractInputPort("reaction_forces", Value[list[SpatialForce]]())
         self.DeclareVectorInputPort("arm_state", 2 * self._n_arm)
         # state: [wrench(6), vib x, vib xdot, previous v (n), dropout countdown, has_prev,
-        #         generator state (GeneratorState.SIZE, with rng_in_context)]
+        #         generator state (GeneratorState.SIZE)]
         n = self._n_arm
         self._i_rng = 6 + 2 + n + 2
         # No reading before the first sample: the wrench starts all-NaN, not a zero wrench
         # (a zero reading would pass compensation as minus the body's weight).
         x0 = np.zeros(self._i_rng)
         x0[:6] = np.nan
-        if rng_in_context:
-            x0 = np.concatenate([x0, GeneratorState.pack(rng)])
+        x0 = np.concatenate([x0, GeneratorState.pack(rng)])
         self._state = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareVectorOutputPort(
@@ -120,9 +115,7 @@ class ForceTorqueSensor(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value().copy()
-        rng = self._shared_rng
-        if rng is None:
-            rng = self._gen.load(s[self._i_rng:])
+        rng = self._gen.load(s[self._i_rng:])
         forces = self.get_input_port(0).Eval(context)
         F = forces[self._weld_index]
         w = np.concatenate([F.rotational(), F.translational()])
@@ -150,6 +143,5 @@ class ForceTorqueSensor(LeafSystem):
         s[8:8 + n] = v
         s[8 + n] = countdown
         s[9 + n] = 1.0
-        if self._shared_rng is None:
-            s[self._i_rng:] = self._gen.dump()
+        s[self._i_rng:] = self._gen.dump()
         discrete_state.get_mutable_vector(self._state).SetFromVector(s)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
@@ -34,13 +36,17 @@ class ObjectDetector(LeafSystem):
         sigma_m: Position noise standard deviation.
         p_miss: Per-frame probability that a miss starts.
         miss_frames: Longest miss.
-        seed: Seed of the detector's Generator.
+        rng: The detector's own ``numpy.random.Generator`` (e.g.
+            ``lfd_drake.seeds.rng(seed, "object_detector")``); a copy is kept, with the
+            burst countdown, in the abstract state of the Context.
         rate_hz: Detector rate.
     """
 
     def __init__(self, plant, bag, sigma_m: float = 0.03, p_miss: float = 0.03,
-                 miss_frames: int = 6, seed: int = 0, rate_hz: float = 30.0):
+                 miss_frames: int = 6, *, rng: np.random.Generator, rate_hz: float = 30.0):
         super().__init__()
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self._plant = plant
         self._ctx = plant.CreateDefaultContext()
         self._bag = plant.GetBodyByName("bag", bag)
@@ -48,7 +54,7 @@ class ObjectDetector(LeafSystem):
             int(miss_frames)
         self._q_port = self.DeclareVectorInputPort("plant_positions", plant.num_positions())
         self._state = self.DeclareAbstractState(AbstractValue.Make(
-            {"rng": np.random.default_rng(seed), "left": 0, "p": np.full(3, np.nan)}))
+            {"rng": copy.deepcopy(rng), "left": 0, "p": np.full(3, np.nan)}))
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / rate_hz, 0.0, self._update)
         self.DeclareVectorOutputPort(
             "object_position", 3,

@@ -8,6 +8,7 @@ re-track recorded true points); :class:`SkeletonTracker` is the periodic system.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -171,18 +172,22 @@ class SkeletonTracker(LeafSystem):
         bag: Bag model instance (occluder), or None.
         camera_p_W: Camera position in the world.
         errors: :class:`TrackerErrors`.
-        seed: Seed of the error Generator.
+        rng: The tracker's own ``numpy.random.Generator`` for its errors (e.g.
+            ``lfd_drake.seeds.rng(seed, "user_tracker")``); a copy is kept, in the
+            :class:`SkeletonNoise` of the abstract state of the Context.
         rate_hz: Tracker rate.
     """
 
-    def __init__(self, plant, human, bag, camera_p_W, errors: TrackerErrors | None = None,
-                 seed: int = 0, rate_hz: float = RATE_HZ):
+    def __init__(self, plant, human, bag, camera_p_W, errors: TrackerErrors | None = None, *,
+                 rng: np.random.Generator, rate_hz: float = RATE_HZ):
         super().__init__()
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self._plant = plant
         self._ctx = plant.CreateDefaultContext()
         self._human = human
         self._bag = plant.GetBodyByName("bag", bag) if bag is not None else None
-        noise = SkeletonNoise(np.random.default_rng(seed), camera_p_W, errors)
+        noise = SkeletonNoise(copy.deepcopy(rng), camera_p_W, errors)
         self._q_port = self.DeclareVectorInputPort("plant_positions", plant.num_positions())
         self._state = self.DeclareAbstractState(AbstractValue.Make(
             {"noise": noise, "skeleton": np.full(21, np.nan), "tracked": 0.0,

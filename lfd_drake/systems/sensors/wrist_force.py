@@ -24,9 +24,9 @@ class WristSensor(LeafSystem):
     the partner lifts more than their half. Optionally (``compensate_inertia``) the known
     object mass also removes its inertia, ``+ m_beam a`` with ``a`` the gripper acceleration
     from the plant (a wrist accelerometer). Noise: zero-mean Gaussian (``force_noise``,
-    ``position_noise``, ``velocity_noise``) from the seeded ``rng``, whose state lives in the
-    Context (discrete state, :class:`~lfd_drake.systems.rng_state.GeneratorState`) unless
-    ``share_rng``.
+    ``position_noise``, ``velocity_noise``) from the sensor's own generator, whose state
+    lives in the Context (discrete state, :class:`~lfd_drake.systems.rng_state.GeneratorState`;
+    a context cloned mid-run replays the same noise).
     The force then passes the sensor's anti-aliasing filter, a first-order low-pass with cut-off
     ``force_cutoff_hz`` (discretised exactly at the sampling period; default ``inf``: the
     raw 200 Hz samples, as the demonstrations were recorded). During a dropout
@@ -53,22 +53,19 @@ class WristSensor(LeafSystem):
     Args:
         weld_index: Joint index of the beam weld in the plant's reaction forces.
         beam_mass: Beam mass (kg) for the tare.
-        rng: ``numpy.random.Generator``.
+        rng: This sensor's ``numpy.random.Generator`` (e.g. ``lfd_drake.seeds.rng(seed,
+            "wrist_sensor")``); its state is copied into the Context, ``rng`` is not drawn.
         period: Sampling period (s).
         force_noise, position_noise, velocity_noise: Standard deviations.
         force_cutoff_hz: Low-pass cut-off of the force channel (``inf``: no filter).
         compensate_inertia: Add ``m_beam a`` (needs ``rig_acceleration`` connected).
         dropouts: Sequence of ``(t0, t1)`` windows with NaN force.
-        share_rng: Keep a reference to ``rng`` instead of a copy in the Context, so that
-            several systems given the same generator draw from it in event order (the
-            lifting scenario's sensor, partner and teacher, until its seeding change). A
-            context cloned mid-run then does not replay the same noise.
     """
 
     def __init__(self, weld_index, beam_mass: float, rng: np.random.Generator,
                  period: float = 0.005, force_noise: float = 0.3, position_noise: float = 2e-4,
                  velocity_noise: float = 2e-3, force_cutoff_hz: float = np.inf,
-                 compensate_inertia: bool = False, dropouts=(), share_rng: bool = False):
+                 compensate_inertia: bool = False, dropouts=()):
         super().__init__()
         if not force_cutoff_hz > 0:
             raise ValueError(f"force_cutoff_hz must be > 0, got {force_cutoff_hz}")
@@ -79,8 +76,7 @@ class WristSensor(LeafSystem):
         self._weld = int(weld_index)
         self._tare = 0.5 * beam_mass * GRAVITY
         self._beam_mass = float(beam_mass)
-        # The generator: the caller's (shared), or this system's own in the Context.
-        self._shared_rng, self._gen = (rng, None) if share_rng else (None, GeneratorState())
+        self._gen = GeneratorState()  # scratch generator of one update; state in the Context
         self._sig = (float(position_noise), float(velocity_noise), float(force_noise))
         self._dropouts = [(float(a), float(b)) for a, b in dropouts]
         self._in_state = self.DeclareVectorInputPort("rig_state", 2)
@@ -89,7 +85,7 @@ class WristSensor(LeafSystem):
         self._in_acc = self.DeclareVectorInputPort("rig_acceleration", 1)
         self._state = self.DeclareDiscreteState(3)
         self._filter = self.DeclareDiscreteState(1)
-        self._rng = None if share_rng else self.DeclareDiscreteState(GeneratorState.pack(rng))
+        self._rng = self.DeclareDiscreteState(GeneratorState.pack(rng))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("measurement", self._state)
         for i, name in enumerate(("position", "velocity", "wrist_force")):
@@ -105,12 +101,8 @@ class WristSensor(LeafSystem):
         xs = self._in_state.Eval(context)
         rz = self._in_forces.Eval(context)[self._weld].translational()[2]
         t = context.get_time()
-        if self._gen is None:
-            noise = self._shared_rng.standard_normal(3)
-        else:
-            noise = self._gen.load(context.get_discrete_state(self._rng).value()
-                                   ).standard_normal(3)
-            discrete_state.get_mutable_vector(self._rng).SetFromVector(self._gen.dump())
+        noise = self._gen.load(context.get_discrete_state(self._rng).value()).standard_normal(3)
+        discrete_state.get_mutable_vector(self._rng).SetFromVector(self._gen.dump())
         f_prev = context.get_discrete_state(self._filter).GetAtIndex(0)
         raw = -rz + self._tare + self._sig[2] * noise[2]
         if self._comp:

@@ -8,12 +8,7 @@ tests and users share.
 
 from lfd_drake.systems.stations.baggage import BaggageStationHandles, MakeBaggageStation
 from lfd_drake.systems.stations.container import ContainerStation, MakeContainerStation
-from lfd_drake.systems.stations.lift import (
-           LiftPlant,
-           LiftStation,
-           add_lift_station,
-           build_lift_plant,
-)
+from lfd_drake.systems.stations.lift import LiftStation, add_lift_station, build_lift_plant
 
-__all__ = ["BaggageStationHandles", "ContainerStation", "LiftPlant", "LiftStation",
+__all__ = ["BaggageStationHandles", "ContainerStation", "LiftStation",
            "MakeBaggageStation", "MakeContainerStation", "add_lift_station", "build_lift_plant"]

@@ -18,8 +18,8 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from lfd_drake.learning.random import make_rng
 from lfd_drake.partners.performers import TaskScript
+from lfd_drake.seeds import rng
 from lfd_drake.systems.models import add_human, add_model
 from lfd_drake.systems.partners.performer import BaggageMotionSource
 from lfd_drake.systems.sensors.object_detector import ObjectDetector
@@ -83,7 +83,9 @@ def MakeBaggageStation(script: TaskScript, *, kind: str, height_m: float = 1.75,
         height_m: Height of the user / participant.
         location: Participant position (x, y) in front of Baxter, facing it.
         partner_height_m: Height of the partner teacher (demonstration).
-        seed: Seed of the sensors' error generators.
+        seed: Seed of the sensors' error generators: each sensor draws from its own
+            ``lfd_drake.seeds.rng(seed, name)``, ``name`` its system name
+            (``user_tracker``, ``partner_tracker``, ``object_detector``).
         noise_scale: Tracker noise multiplier (:class:`TrackerErrors`).
         recording: Optional :class:`~lfd_drake.systems.recording.Recording` drawing the
             scene graph.
@@ -119,16 +121,15 @@ def MakeBaggageStation(script: TaskScript, *, kind: str, height_m: float = 1.75,
     builder.Connect(to_pose.get_output_port(),
                     scene_graph.get_source_pose_port(plant.get_source_id()))
     builder.ExportOutput(source.get_output_port(), "plant_positions")
-    # seeding: one stream (11) of the episode seed gives the three sensors' seeds.
-    seeds = make_rng(seed, 11).integers(0, 2**31, size=3)
     errors = TrackerErrors(noise_scale=noise_scale)
     trackers = {"user": builder.AddNamedSystem("user_tracker", SkeletonTracker(
-        plant, inst["user"], inst["bag"], CAMERA_P_W, errors, seed=int(seeds[0])))}
+        plant, inst["user"], inst["bag"], CAMERA_P_W, errors, rng=rng(seed, "user_tracker")))}
     if kind == "demonstration":
         trackers["partner"] = builder.AddNamedSystem("partner_tracker", SkeletonTracker(
-            plant, inst["partner"], inst["bag"], CAMERA_P_W, errors, seed=int(seeds[1])))
+            plant, inst["partner"], inst["bag"], CAMERA_P_W, errors,
+            rng=rng(seed, "partner_tracker")))
     detector = builder.AddNamedSystem("object_detector", ObjectDetector(
-        plant, inst["bag"], seed=int(seeds[2])))
+        plant, inst["bag"], rng=rng(seed, "object_detector")))
     for name, tr in trackers.items():
         builder.Connect(source.get_output_port(), tr.get_input_port())
         for port in ("skeleton", "tracked", "true_skeleton"):

@@ -67,8 +67,7 @@ def MakeContainerStation(rng: np.random.Generator, *, time_step: float = 1e-3,
                          sensor_period: float = 1e-3, noise_torque: float = 2e-3,
                          noise_force: float = 0.05, vibration_gain: float = 0.02,
                          dropout_prob: float = 0.0, start_s: float = 0.0,
-                         cutoff_hz: float = 5.0, filter_order: int = 2,
-                         rng_in_context: bool = True, recording=None):
+                         cutoff_hz: float = 5.0, filter_order: int = 2, recording=None):
     """The container scene with its F/T chain as one Diagram.
 
     .. pydrake_system::
@@ -88,15 +87,15 @@ def MakeContainerStation(rng: np.random.Generator, *, time_step: float = 1e-3,
     ball at the plant's default pose (set it in the Context before simulating).
 
     Args:
-        rng: Generator of the sensor's vibration direction, noise and dropouts.
+        rng: The F/T sensor's own generator (vibration direction, noise and dropouts; e.g.
+            ``lfd_drake.seeds.rng(seed, "ft_sensor")``). Systems added outside the station
+            get generators of their own.
         time_step: Plant step (SAP, point contact).
         sensor_period: F/T sample, filter and integration period (s).
         noise_torque, noise_force, vibration_gain, dropout_prob: Sensor model
             (:class:`~lfd_drake.systems.sensors.force_torque.ForceTorqueSensor`).
         start_s: The F/T stream starts at this time (s).
         cutoff_hz, filter_order: Butterworth low-pass.
-        rng_in_context: Passed to the sensor (``False`` when ``rng`` is shared with a
-            system added outside the station, e.g. the teacher).
         recording: Optional :class:`lfd_drake.systems.recording.Recording`.
 
     Returns:
@@ -120,8 +119,7 @@ def MakeContainerStation(rng: np.random.Generator, *, time_step: float = 1e-3,
     h = sensor_period
     sensor = builder.AddNamedSystem("ft_sensor", ForceTorqueSensor(
         plant, weld, arm, h, rng, noise_torque=noise_torque, noise_force=noise_force,
-        vibration_gain=vibration_gain, dropout_prob=dropout_prob, start_s=start_s,
-        rng_in_context=rng_in_context))
+        vibration_gain=vibration_gain, dropout_prob=dropout_prob, start_s=start_s))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
     builder.Connect(arm_state, sensor.get_input_port(1))
     comp = builder.AddNamedSystem("mass_compensation", MassCompensation(

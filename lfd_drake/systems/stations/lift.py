@@ -168,18 +168,18 @@ def build_lift_plant(builder, time_step: float = 5e-3, hand_mass: float = 1.0,
 def add_lift_station(builder, *, rng: np.random.Generator, time_step: float = 5e-3,
                      period: float = 0.005, hand_mass: float = 1.0, x0: float = 0.8,
                      teleop: bool = False, sampled_outputs: bool = True,
-                     force_noise: float = 0.3, compensate_inertia: bool = False, dropouts=(),
-                     share_rng: bool = False) -> LiftStation:
+                     force_noise: float = 0.3, compensate_inertia: bool = False,
+                     dropouts=()) -> LiftStation:
     """Adds the lifting plant and the wired wrist sensor (named ``wrist_sensor``).
 
     Args:
         builder: DiagramBuilder.
-        rng: The wrist sensor's generator (see ``share_rng``).
+        rng: The wrist sensor's own generator (e.g. ``lfd_drake.seeds.rng(seed,
+            "wrist_sensor")``); give every other system of the diagram its own.
         time_step, hand_mass, x0, teleop, sampled_outputs: As in :func:`build_lift_plant`.
         period: Sensor sampling period (s).
         force_noise, compensate_inertia, dropouts: As in
             :class:`~lfd_drake.systems.sensors.wrist_force.WristSensor`.
-        share_rng: As in :class:`~lfd_drake.systems.sensors.wrist_force.WristSensor`.
 
     Returns:
         :class:`LiftStation`; call ``station.sensor.set_initial_measurement`` on the
@@ -190,7 +190,7 @@ def add_lift_station(builder, *, rng: np.random.Generator, time_step: float = 5e
     plant = h.plant
     sensor = builder.AddNamedSystem("wrist_sensor", WristSensor(
         h.weld, h.beam_mass, rng, period=period, force_noise=force_noise,
-        compensate_inertia=compensate_inertia, dropouts=dropouts, share_rng=share_rng))
+        compensate_inertia=compensate_inertia, dropouts=dropouts))
     builder.Connect(h.rig_state, sensor.GetInputPort("rig_state"))
     builder.Connect(plant.get_reaction_forces_output_port(),
                     sensor.GetInputPort("reaction_forces"))
