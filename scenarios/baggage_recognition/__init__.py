@@ -342,11 +342,3 @@ __all__ = ["BATCHES", "DEFAULT_TRIALS", "MODELS", "NAME", "QUICK_TRIALS", "SUMMA
            "evaluate", "markdown", "occlusion_summary", "offline_features", "online_scores",
            "run_episode", "run_trial", "shared_object_window", "simulate", "teach",
            "user_moving"]
-
-
-if __name__ == "__main__":
-    import sys
-
-    from lfd_drake.scenario import scenario_main
-
-    sys.exit(scenario_main(sys.modules[__name__]))

@@ -390,11 +390,3 @@ def evaluate(config: Config, models: LiftModels, ctx):
                                   Path(ctx.out_dir), trial_traces)
     return Report(metrics=metrics, markdown=markdown(config, metrics), figures=figures,
                   outcomes=outcomes)
-
-
-if __name__ == "__main__":
-    import sys
-
-    from lfd_drake.scenario import scenario_main
-
-    sys.exit(scenario_main(sys.modules[__name__]))
