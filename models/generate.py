@@ -16,9 +16,8 @@ over the parts in proportion to their volume, and the centre of mass and the rot
 about it are computed from the parts (solid box / cylinder / sphere / capsule formulas, shifted
 with the parallel-axis theorem), so that inertia always matches the geometry.
 
-Note: the comments written into the committed files still name this module's former path
-(``lfd_drake/systems/_model_gen.py``, :data:`GENERATED_BY`): the move kept the files
-byte-identical; a later model change updates the text.
+Regenerate the committed files with ``python -m lfd_drake.models.generate`` (a test checks
+they equal this module's output).
 """
 
 from __future__ import annotations
@@ -32,8 +31,8 @@ import numpy as np
 
 PI = math.pi
 HALF_PI = 1.57079632679
-#: Origin named in the committed files' comments (their text predates the move to models/).
-GENERATED_BY = "lfd_drake/systems/_model_gen.py"
+#: Origin named in the committed files' comments.
+GENERATED_BY = "models/generate.py"
 
 # ----------------------------------------------------------------------------------------------
 # Geometry and inertia
