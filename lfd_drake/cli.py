@@ -63,7 +63,14 @@ def load_scenario(name: str) -> ModuleType:
     names = scenario_names()
     if name not in names:
         raise UsageError(f"lfd-drake: unknown scenario {name!r}; known: {', '.join(names)}")
-    return importlib.import_module(f"lfd_drake.scenarios.{name}")
+    from lfd_drake.scenario import check_scenario
+
+    module = importlib.import_module(f"lfd_drake.scenarios.{name}")
+    problems = check_scenario(module)
+    if problems:
+        raise UsageError(f"lfd-drake: scenario {name!r} does not follow the contract of "
+                         f"lfd_drake.scenario.Scenario: {'; '.join(problems)}")
+    return module
 
 
 def demo(out: Path, seed: int = 0, progress: bool = True) -> Path:

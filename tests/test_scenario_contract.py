@@ -135,3 +135,15 @@ def test_cli_set_reaches_the_report_config(tmp_path):
     assert doc["config"]["duration_s"] == 0.3
     assert "duration_s: 0.3" in doc["config_yaml"]
     assert {"command", "git_commit", "date"} <= set(doc)
+
+
+def test_the_cli_refuses_a_scenario_that_breaks_the_contract(monkeypatch, capsys):
+    import types
+
+    broken = types.ModuleType("lfd_drake.scenarios.broken")
+    broken.NAME, broken.SUMMARY = "broken", "no teach"
+    monkeypatch.setattr(cli, "scenario_names", lambda: ["broken"])
+    monkeypatch.setattr(cli.importlib, "import_module", lambda name: broken)
+    assert cli.main(["run", "broken", "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert "does not follow the contract" in err and "missing teach" in err
