@@ -32,6 +32,25 @@ def test_admittance_law_eq4_and_fault_policy():
     with pytest.raises(ValueError):
         AdmittanceParams(kp=-1.0)
 
+def test_every_dropout_holds_the_command_for_fault_hold_ticks():
+    """Issue 21: the bad-tick counter restarts on every good sample, so a second long
+    dropout holds ``xd*`` for ``fault_hold_ticks`` ticks before it decays, like the first."""
+    from lfd_drake.learning.lifting.admittance import BAD_TICKS, XD_STAR
+
+    law = AdmittanceLaw(_toy_model(), AdmittanceParams(fault_hold_ticks=3, max_accel=100.0))
+    s = law.step(law.initial_state(), 0.85, 0.1, 5.0)
+    for _ in range(2):  # two dropouts, each longer than the hold, one good tick between
+        held = s[XD_STAR]
+        trace = []
+        for _ in range(6):
+            s = law.step(s, 0.85, 0.1, np.nan)
+            trace.append(s[XD_STAR])
+        assert trace[:3] == [held] * 3  # held for fault_hold_ticks
+        assert 0 < abs(trace[3]) < abs(held) and abs(trace[5]) < abs(trace[4])  # then decays
+        s = law.step(s, 0.85, 0.1, 5.0)
+        assert s[BAD_TICKS] == 0.0
+
+
 def test_guard_latch_blend_and_hysteresis():
     """The guard engages only on a sustained drop, blends smoothly, releases with hysteresis,
     and leaves the controller bit-identical while it never engages."""
