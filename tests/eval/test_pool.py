@@ -4,27 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import paired_rows
 
 from lfd_drake.eval.pool import pool_main, pool_reports
 from lfd_drake.scenarios import container_emptying as ce
 
 
-def _pairs(diffs, fail_a=(), fail_b=()):
-    """GMRa / GMR rows per start: GMR empties in 2 s, GMRa in 2 s + diff; a start in
-    ``fail_a`` / ``fail_b`` is a failure of that policy."""
-    rows = []
-    for i, d in enumerate(diffs):
-        rows.append({"driver": "gmra", "k": i, "success": i not in fail_a,
-                     "time_to_empty_s": None if i in fail_a else 2.0 + d})
-        rows.append({"driver": "gmr", "k": i, "success": i not in fail_b,
-                     "time_to_empty_s": None if i in fail_b else 2.0})
-    return rows
-
-
 def _fake_report(path, seed, diffs, scenario=ce.NAME, limit=30.0, teacher=False):
     import json
 
-    rows = [{**r, "random_index": r["k"]} for r in _pairs(diffs)]
+    rows = [{**r, "random_index": r["k"]} for r in paired_rows(diffs)]
     if teacher:
         rows += [{"driver": "teacher", "k": i, "random_index": i, "success": True,
                   "time_to_empty_s": 1.0} for i in range(len(diffs))]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import paired_rows
 
 from lfd_drake.eval import stats
 
@@ -35,33 +36,21 @@ def test_time_quantiles_and_paired_comparison_count_failures_at_the_limit():
     assert stats.paired_comparison(rows, "k", 10.0, "gmra", "teacher") is None
 
 
-def _pairs(diffs, fail_a=(), fail_b=()):
-    """GMRa / GMR rows per start: GMR empties in 2 s, GMRa in 2 s + diff; a start in
-    ``fail_a`` / ``fail_b`` is a failure of that policy."""
-    rows = []
-    for i, d in enumerate(diffs):
-        rows.append({"driver": "gmra", "k": i, "success": i not in fail_a,
-                     "time_to_empty_s": None if i in fail_a else 2.0 + d})
-        rows.append({"driver": "gmr", "k": i, "success": i not in fail_b,
-                     "time_to_empty_s": None if i in fail_b else 2.0})
-    return rows
-
-
 def test_paired_tests_hand_worked_values():
     pc = stats.paired_comparison
     # Ten starts, GMRa faster at all: exact two-sided p = 2 / 2^10 for both tests.
-    p = pc(_pairs(-0.01 * np.arange(1, 11)), "k", 30.0, "gmra", "gmr")
+    p = pc(paired_rows(-0.01 * np.arange(1, 11)), "k", 30.0, "gmra", "gmr")
     assert p["wilcoxon_p"] == pytest.approx(2 / 1024)
     assert p["sign_test_p"] == pytest.approx(2 / 1024)
     # Hodges-Lehmann: median of the 55 Walsh averages of -0.01..-0.10 = -0.055.
     assert p["hodges_lehmann_s"] == pytest.approx(-0.055)
     assert (p["gmra_only_success"], p["gmr_only_success"], p["mcnemar_p"]) == (0, 0, 1.0)
     # All ties: no test can reject.
-    t = pc(_pairs(np.zeros(5)), "k", 30.0, "gmra", "gmr")
+    t = pc(paired_rows(np.zeros(5)), "k", 30.0, "gmra", "gmr")
     assert (t["ties"], t["wilcoxon_p"], t["sign_test_p"], t["hodges_lehmann_s"]) == \
         (5, 1.0, 1.0, 0.0)
     # Exact McNemar on 8 discordant pairs, all one way: p = 2 / 2^8.
-    s8 = pc(_pairs(0.01 * np.arange(1, 11), fail_b=range(8)), "k", 30.0, "gmra", "gmr")
+    s8 = pc(paired_rows(0.01 * np.arange(1, 11), fail_b=range(8)), "k", 30.0, "gmra", "gmr")
     assert (s8["gmra_only_success"], s8["gmr_only_success"]) == (8, 0)
     assert s8["mcnemar_p"] == pytest.approx(2 / 256)
     assert stats.mcnemar_exact(8, 0) == pytest.approx(2 / 256)

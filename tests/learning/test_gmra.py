@@ -5,39 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import random_hmm, reference_forward
 from scipy.stats import multivariate_normal
 
 from lfd_drake.eval.motion import velocity_mse
 from lfd_drake.learning.gmr import GMR
 from lfd_drake.learning.hmm import GMRa, GMRaState, fit_gaussian_hmm, fit_gmra_policy
 from lfd_drake.learning.serialization import ModelFileError
-
-
-def random_hmm(seed: int, n: int = 3, d: int = 2):
-    rng = np.random.default_rng(seed)
-    start = rng.dirichlet(np.ones(n))
-    trans = rng.dirichlet(np.ones(n), size=n)
-    means = rng.normal(0.0, 2.0, size=(n, d))
-    covs = []
-    for _ in range(n):
-        a = rng.normal(size=(d, d))
-        covs.append(a @ a.T + 0.3 * np.eye(d))
-    return start, trans, means, np.stack(covs)
-
-
-def reference_forward(start, trans, log_b):
-    """Textbook dense forward pass in probability space (for short sequences)."""
-    b = np.exp(log_b)
-    alphas, logp = [], 0.0
-    prior = start
-    for t in range(len(b)):
-        a = prior * b[t]
-        c = a.sum()
-        logp += np.log(c)
-        a = a / c
-        alphas.append(a)
-        prior = a @ trans
-    return np.array(alphas), logp
 
 
 def demo(t, noise=0.01, seed=0):

@@ -7,6 +7,7 @@ import itertools
 
 import numpy as np
 import pytest
+from helpers import random_hmm, reference_forward
 from hmmlearn.hmm import CategoricalHMM, GaussianHMM
 from scipy.stats import multivariate_normal
 
@@ -27,33 +28,6 @@ UMB_OBS = [0, 0, 1, 0, 0]
 UMB_LOGP = -3.372502044332175
 # Filtered P(rain | o_1..5) = 0.8673 (the textbook value).
 UMB_ALPHA5 = np.array([0.86733889, 0.13266111])
-
-
-def random_hmm(seed: int, n: int = 3, d: int = 2):
-    rng = np.random.default_rng(seed)
-    start = rng.dirichlet(np.ones(n))
-    trans = rng.dirichlet(np.ones(n), size=n)
-    means = rng.normal(0.0, 2.0, size=(n, d))
-    covs = []
-    for _ in range(n):
-        a = rng.normal(size=(d, d))
-        covs.append(a @ a.T + 0.3 * np.eye(d))
-    return start, trans, means, np.stack(covs)
-
-
-def reference_forward(start, trans, log_b):
-    """Textbook dense forward pass in probability space (for short sequences)."""
-    b = np.exp(log_b)
-    alphas, logp = [], 0.0
-    prior = start
-    for t in range(len(b)):
-        a = prior * b[t]
-        c = a.sum()
-        logp += np.log(c)
-        a = a / c
-        alphas.append(a)
-        prior = a @ trans
-    return np.array(alphas), logp
 
 
 # ------------------------------------------------------------- forward

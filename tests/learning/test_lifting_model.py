@@ -4,20 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import random_lifting_mixture
 
-from lfd_drake.learning.gmr import GMR
 from lfd_drake.learning.lifting import load_lifting_model, save_lifting_model
 
-
-def _random_mixture(rng, k=4):
-    means = rng.normal(0.0, 1.0, (k, 3)) * [0.1, 0.1, 3.0] + [0.95, 0.1, 0.0]
-    covs = []
-    for _ in range(k):
-        a = rng.normal(0.0, 1.0, (3, 3)) * [0.05, 0.05, 1.5]
-        covs.append(a @ a.T + np.diag([1e-3, 1e-3, 0.1]))
-    w = rng.uniform(0.5, 1.5, k)
-    return GMR.from_params(w / w.sum(), means, np.array(covs),
-                           component_source=np.arange(k) % 2)
 
 def test_model_file_roundtrip(tmp_path):
     """The file keeps the mixture, the HMM and the whole guard calibration (threshold, CUSUM
@@ -25,7 +15,7 @@ def test_model_file_roundtrip(tmp_path):
     from lfd_drake.learning.lifting import LIFTING_FORMAT, GuardCalibration
     from lfd_drake.learning.serialization import ModelFileError, load_arrays, save_arrays
 
-    g = _random_mixture(np.random.default_rng(2))
+    g = random_lifting_mixture(np.random.default_rng(2))
     hmm = (np.full(4, 0.25), np.full((4, 4), 0.25))
     guard = GuardCalibration(-3.5, 41.25, 1.1)
     path = save_lifting_model(tmp_path / "lift", g, hmm, guard,
@@ -69,7 +59,7 @@ def test_model_file_roundtrip(tmp_path):
 def _lift_models(rng):
     from lfd_drake.learning.lifting import LiftModels
 
-    g = _random_mixture(rng)
+    g = random_lifting_mixture(rng)
     demos = {"leader": [rng.normal(size=(30, 3)), rng.normal(size=(12, 3))],
              "follower": [rng.normal(size=(20, 3))]}
     return LiftModels(gmr=g, hmm=(np.full(4, 0.25), np.full((4, 4), 0.25)),

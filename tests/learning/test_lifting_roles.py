@@ -5,20 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import random_lifting_mixture
 
 from lfd_drake.learning.gmr import GMR
 from lfd_drake.learning.lifting import LEADER, LiftingGMR, fit_role_mixture
 
-
-def _random_mixture(rng, k=4):
-    means = rng.normal(0.0, 1.0, (k, 3)) * [0.1, 0.1, 3.0] + [0.95, 0.1, 0.0]
-    covs = []
-    for _ in range(k):
-        a = rng.normal(0.0, 1.0, (3, 3)) * [0.05, 0.05, 1.5]
-        covs.append(a @ a.T + np.diag([1e-3, 1e-3, 0.1]))
-    w = rng.uniform(0.5, 1.5, k)
-    return GMR.from_params(w / w.sum(), means, np.array(covs),
-                           component_source=np.arange(k) % 2)
 
 def test_single_gaussian_conditional_mean_and_variance():
     mu = np.array([1.0, 0.2, -3.0])
@@ -42,11 +33,11 @@ def test_single_gaussian_conditional_mean_and_variance():
     assert q["log_likelihood"] == pytest.approx(
         multivariate_normal(mu, cov).logpdf([x, xd, f]), abs=1e-10)
 
-def test_gmr_matches_gmr_package_on_random_mixture():
+def test_gmr_matches_gmr_package_onrandom_lifting_mixture():
     from gmr import GMM
 
     rng = np.random.default_rng(5)
-    g = _random_mixture(rng)
+    g = random_lifting_mixture(rng)
     ref = GMM(n_components=4, priors=g.weights_, means=g.means_, covariances=g.covariances_)
     model = LiftingGMR(g, mode="input")
     pts = g.means_[rng.integers(0, 4, 20)] + rng.normal(0, 1, (20, 3)) * [0.05, 0.05, 1.0]
@@ -64,7 +55,7 @@ def test_gmr_matches_gmr_package_on_random_mixture():
 def test_tick_fast_path_equals_query():
     """The per-tick (5K x 10) mat-vec path gives the same numbers as the reference query."""
     rng = np.random.default_rng(6)
-    g = _random_mixture(rng)
+    g = random_lifting_mixture(rng)
     pts = g.means_[rng.integers(0, 4, 50)] + rng.normal(0, 1, (50, 3)) * [0.1, 0.1, 3.0]
     w = rng.dirichlet(np.ones(4))
     for mode in ("input", "joint", "mixed"):

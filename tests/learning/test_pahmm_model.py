@@ -24,9 +24,8 @@ an = importlib.import_module("lfd_drake.scenarios.baggage_recognition.analysis")
 
 
 @pytest.fixture(scope="module")
-def models():
-    with threadpool_limits(1):
-        return sc.teach(sc.Config.quick(), seed=0, progress=False)
+def models(baggage_models):
+    return baggage_models
 
 
 def _left_right(a: np.ndarray) -> bool:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import paired_rows
 
 from lfd_drake.eval import stats
 from lfd_drake.learning.hmm import GMRa
@@ -241,25 +242,13 @@ def test_centre_starts_lie_in_the_derived_disc_and_are_seeded():
         ce.Config(trained_closed_loop=(3, 3))
 
 
-def _pairs(diffs, fail_a=(), fail_b=()):
-    """GMRa / GMR rows per start: GMR empties in 2 s, GMRa in 2 s + diff; a start in
-    ``fail_a`` / ``fail_b`` is a failure of that policy."""
-    rows = []
-    for i, d in enumerate(diffs):
-        rows.append({"driver": "gmra", "k": i, "success": i not in fail_a,
-                     "time_to_empty_s": None if i in fail_a else 2.0 + d})
-        rows.append({"driver": "gmr", "k": i, "success": i not in fail_b,
-                     "time_to_empty_s": None if i in fail_b else 2.0})
-    return rows
-
-
 def pc(rows, key, lim):
     return stats.paired_comparison(rows, key, lim, "gmra", "gmr")
 
 
 def test_paired_tests_and_the_target_verdict():
     # Ten starts, GMRa faster at all: exact two-sided p = 2 / 2^10 for both tests.
-    p = pc(_pairs(-0.01 * np.arange(1, 11)), "k", 30.0)
+    p = pc(paired_rows(-0.01 * np.arange(1, 11)), "k", 30.0)
     assert p["wilcoxon_p"] == pytest.approx(2 / 1024)
     assert p["sign_test_p"] == pytest.approx(2 / 1024)
     # Hodges-Lehmann: median of the 55 Walsh averages of -0.01..-0.10 = -0.055.
@@ -268,33 +257,33 @@ def test_paired_tests_and_the_target_verdict():
     v = A.target_verdict({"gmra": 1.0, "gmr": 1.0}, p)
     assert v["met"] and v["comparison"] == "gmra" and v["decided_on"] == "paired time to empty"
     # The mirror image: GMR faster everywhere.
-    q = pc(_pairs(0.01 * np.arange(1, 11)), "k", 30.0)
+    q = pc(paired_rows(0.01 * np.arange(1, 11)), "k", 30.0)
     v = A.target_verdict({"gmra": 1.0, "gmr": 1.0}, q)
     assert not v["met"] and v["comparison"] == "gmr"
     # The direction comes from the tested (untied) pairs: ten GMRa wins of 10-100 ms and
     # eleven ties of +0.5 ms put the all-pairs median inside the tie band (+0.0005 s).
-    mixed = pc(_pairs([*(-0.01 * np.arange(1, 11)), *[5e-4] * 11]), "k", 30.0)
+    mixed = pc(paired_rows([*(-0.01 * np.arange(1, 11)), *[5e-4] * 11]), "k", 30.0)
     assert mixed["median_diff_s"] > 0 and mixed["ties"] == 11
     assert A.target_verdict({"gmra": 1.0, "gmr": 1.0}, mixed)["comparison"] == "gmra"
     # All ties: no test can reject; a tie is not a win.
-    t = pc(_pairs(np.zeros(5)), "k", 30.0)
+    t = pc(paired_rows(np.zeros(5)), "k", 30.0)
     assert (t["ties"], t["wilcoxon_p"], t["sign_test_p"], t["hodges_lehmann_s"]) == \
         (5, 1.0, 1.0, 0.0)
     assert A.target_verdict({"gmra": 1.0, "gmr": 1.0}, t)["comparison"] == "tie"
     # A GMRa lead of 3 of 4 starts is not significant: a tie.
-    few = pc(_pairs([-0.1, -0.2, -0.3, 0.05]), "k", 30.0)
+    few = pc(paired_rows([-0.1, -0.2, -0.3, 0.05]), "k", 30.0)
     assert few["wilcoxon_p"] > 0.05
     assert A.target_verdict({"gmra": 1.0, "gmr": 1.0}, few)["comparison"] == "tie"
     # Success on the same starts: GMR fails at 8 of 10 where GMRa is slower but succeeds.
     # Exact McNemar on 8 discordant pairs, all one way: p = 2 / 2^8; success decides.
-    s8 = pc(_pairs(0.01 * np.arange(1, 11), fail_b=range(8)), "k", 30.0)
+    s8 = pc(paired_rows(0.01 * np.arange(1, 11), fail_b=range(8)), "k", 30.0)
     assert (s8["gmra_only_success"], s8["gmr_only_success"]) == (8, 0)
     assert s8["mcnemar_p"] == pytest.approx(2 / 256)
     v = A.target_verdict({"gmra": 1.0, "gmr": 0.2}, s8)
     assert v["met"] and v["decided_on"] == "success (paired)"
     # One start more emptied is not a win by itself (McNemar p = 1); here the censored
     # times (GMR's failure counts 30 s) do not reject either: a tie.
-    s1 = pc(_pairs([0.05, -0.05, 0.02], fail_b=[0]), "k", 30.0)
+    s1 = pc(paired_rows([0.05, -0.05, 0.02], fail_b=[0]), "k", 30.0)
     assert s1["mcnemar_p"] == 1.0
     assert A.target_verdict({"gmra": 1.0, "gmr": 2 / 3}, s1)["comparison"] == "tie"
     # >= 90 % is needed as well as the win.

@@ -6,7 +6,6 @@ import importlib
 
 import numpy as np
 import pytest
-from threadpoolctl import threadpool_limits
 
 from lfd_drake.learning.pahmm import (
     PaHMM,
@@ -19,9 +18,8 @@ an = importlib.import_module("lfd_drake.scenarios.baggage_recognition.analysis")
 
 
 @pytest.fixture(scope="module")
-def models():
-    with threadpool_limits(1):
-        return sc.teach(sc.Config.quick(), seed=0, progress=False)
+def models(baggage_models):
+    return baggage_models
 
 
 def test_arm_angles_invert_the_human_model():
