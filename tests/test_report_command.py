@@ -37,6 +37,26 @@ def test_report_and_pool_usage_errors_exit_2(tmp_path, capsys):
     assert "no report.json" in capsys.readouterr().err
     bad = tmp_path / "bad"
     bad.mkdir()
-    (bad / "report.json").write_text(json.dumps({"scenario": "models_tour", "metrics": {}}))
+    (bad / "report.json").write_text(json.dumps({"scenario": "no_such", "metrics": {}}))
     assert cli.main(["pool", str(bad)]) == 2
-    assert "has no pool(docs) hook" in capsys.readouterr().err
+    assert "unknown scenario 'no_such'" in capsys.readouterr().err
+
+
+def test_pool_without_a_hook_pools_every_numeric_metric(tmp_path, capsys):
+    paths = []
+    for seed, rate in ((0, 0.5), (1, 1.0)):
+        d = tmp_path / f"r{seed}"
+        d.mkdir()
+        (d / "report.json").write_text(json.dumps({
+            "scenario": "models_tour", "seed": seed,
+            "metrics": {"ball_in_container_rate": rate, "flag": True, "per_trial": [1, 2],
+                        "final_posture_error": {"arm6": {"max": 0.01 * (seed + 1)}}}}))
+        paths.append(str(d))
+    out = tmp_path / "pooled.json"
+    assert cli.main(["pool", *paths, "--out", str(out)]) == 0
+    pooled = json.loads(out.read_text())
+    assert pooled["seeds"] == [0, 1] and pooled["n_reports"] == 2
+    rate = pooled["metrics"]["ball_in_container_rate"]
+    assert rate == {"values": [0.5, 1.0], "mean": 0.75, "min": 0.5, "max": 1.0}
+    assert pooled["metrics"]["final_posture_error.arm6.max"]["max"] == 0.02
+    assert set(pooled["metrics"]) == {"ball_in_container_rate", "final_posture_error.arm6.max"}

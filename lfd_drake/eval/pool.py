@@ -3,7 +3,9 @@
 :func:`pool_reports` reads the reports, checks that they come from one scenario and that
 none is given twice, and hands them to the scenario's own hook ``pool(docs) -> dict``,
 which recomputes what it pools from the reports' trial rows (so reports written before a
-field was added pool too). :func:`pool_main` is ``lfd-drake pool REPORT.json...``.
+field was added pool too). A scenario without a hook gets :func:`pool_scalars`: every
+numeric metric (nested keys dotted) with its value per report, mean, min and max.
+:func:`pool_main` is ``lfd-drake pool REPORT.json...``.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["load_reports", "pool_main", "pool_reports"]
+__all__ = ["load_reports", "pool_main", "pool_reports", "pool_scalars"]
 
 
 def load_reports(paths) -> list[dict]:
@@ -51,12 +53,31 @@ def load_reports(paths) -> list[dict]:
 
 def _scenario(name: str):
     try:
-        module = importlib.import_module(f"lfd_drake.scenarios.{name}")
+        return importlib.import_module(f"lfd_drake.scenarios.{name}")
     except ImportError as exc:
         raise ValueError(f"unknown scenario {name!r} in the reports") from exc
-    if not callable(getattr(module, "pool", None)):
-        raise ValueError(f"scenario {name!r} has no pool(docs) hook")
-    return module
+
+
+def _numeric_leaves(value, prefix: str = ""):
+    if isinstance(value, dict):
+        for key, sub in value.items():
+            yield from _numeric_leaves(sub, f"{prefix}.{key}" if prefix else str(key))
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield prefix, float(value)
+
+
+def pool_scalars(docs: list[dict]) -> dict:
+    """The default pooling: for every numeric metric present in every report (nested dicts
+    flattened to dotted keys; lists are per-trial rows and left out), its values in report
+    order with the seeds, and their mean, min and max."""
+    leaves = [dict(_numeric_leaves(d.get("metrics", {}))) for d in docs]
+    common = [k for k in leaves[0] if all(k in leaf for leaf in leaves[1:])]
+    out = {}
+    for key in common:
+        values = [leaf[key] for leaf in leaves]
+        out[key] = {"values": values, "mean": sum(values) / len(values), "min": min(values),
+                    "max": max(values)}
+    return {"seeds": [d.get("seed") for d in docs], "metrics": out}
 
 
 def pool_reports(paths) -> dict:
@@ -71,7 +92,9 @@ def pool_reports(paths) -> dict:
     """
     docs = load_reports(paths)
     module = _scenario(docs[0]["scenario"])
-    return {"scenario": docs[0]["scenario"], "n_reports": len(docs), **module.pool(docs)}
+    hook = getattr(module, "pool", None)
+    pooled = hook(docs) if callable(hook) else pool_scalars(docs)
+    return {"scenario": docs[0]["scenario"], "n_reports": len(docs), **pooled}
 
 
 def pool_main(argv: list[str] | None = None, out: str | Path | None = None) -> int:
