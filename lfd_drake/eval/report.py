@@ -225,6 +225,12 @@ def render_results(paths: list[Path], load_scenario: Callable) -> str:
                   f"{doc.get('trials', {}).get('n_ok', '?')} ok, "
                   f"{doc.get('trials', {}).get('n_failed', '?')} failed", "",
                   module.markdown(config, doc["metrics"]).strip(), ""]
+    if len(docs) > 1 and callable(getattr(module, "pool", None)) and \
+            callable(getattr(module, "pool_markdown", None)):
+        from lfd_drake.eval.pool import pool_reports
+
+        lines += [f"## Pooled over the {len(docs)} reports (`lfd-drake pool`)", "",
+                  module.pool_markdown(pool_reports(paths)).strip(), ""]
     return "\n".join(lines)
 
 
