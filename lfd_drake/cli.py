@@ -217,7 +217,7 @@ def _report_paths(items: list[str]) -> list[Path]:
 
 def _report(args: argparse.Namespace) -> int:
     """``lfd-drake report``: the scenario's markdown for each report, stamped."""
-    from lfd_drake.eval.report import render_results
+    from lfd_drake.eval.results import render_results
 
     paths = _report_paths(args.reports)
     try:
