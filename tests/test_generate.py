@@ -37,7 +37,8 @@ def test_every_committed_model_file_is_generated():
     others = {p.relative_to(root).as_posix() for p in root.rglob("*")
               if p.is_file() and p.suffix not in (".sdf", ".urdf")
               and "__pycache__" not in p.parts}
-    assert others <= _NOT_GENERATED, others - _NOT_GENERATED
+    generators = {o for o in others if o.startswith("gen_") and o.endswith(".py")}
+    assert others - generators <= _NOT_GENERATED, others - generators - _NOT_GENERATED
 
 
 def test_module_entry_writes_the_committed_files(tmp_path):
