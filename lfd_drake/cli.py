@@ -18,7 +18,11 @@ A scenario is a package of :mod:`lfd_drake.scenarios` following the contract of
 Every scenario is also a script (``python -m lfd_drake.scenarios.NAME run --help``).
 
 Usage errors (unknown scenario, bad option or configuration key, unwritable output
-directory) print one line and exit with status 2.
+directory, unusable ``--scheduler``) print one line and exit with status 2; every option is
+checked before anything is created. Ctrl-C prints one line and exits with status 130; an
+interrupted ``evaluate`` first writes its partial report (``"partial": true``), and the same
+command started again resumes from ``DIR/trials.jsonl`` (``--no-resume`` runs everything
+again). ``--jobs`` above the CPU count is capped with a warning unless ``--force-jobs``.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from types import ModuleType
 
 from lfd_drake import __version__
 from lfd_drake.scenario import (  # noqa: F401 - the running machinery, re-exported
+    EXIT_INTERRUPTED,
     EXIT_USAGE,
     UsageError,
     _add_eval_options,
@@ -201,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("lfd-drake: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 def _report_paths(items: list[str]) -> list[Path]:

@@ -189,23 +189,104 @@ def run_scenario(module: ModuleType, *, seed: int = 0, out: Path, record: bool =
 
 def evaluate_scenario(module: ModuleType, *, seed: int = 0, out: Path, trials: int | None = None,
                       jobs: int = 1, scheduler: str | None = None, quick: bool = False,
-                      progress: bool = True, config=None) -> dict:
-    """Runs the experiment protocol of ``module``; writes ``report.json`` and ``report.md``."""
-    from lfd_drake.eval.report import EvalContext, write_report
+                      progress: bool = True, config=None, resume: bool = True) -> dict:
+    """Runs the experiment protocol of ``module``; writes ``report.json`` and ``report.md``.
+
+    Every finished trial is appended to ``out/trials.jsonl``
+    (:class:`lfd_drake.eval.trials.TrialStore`). With ``resume`` (default) the trials found
+    there from an earlier run with the same scenario, seed, configuration and code are not
+    run again, so an interrupted evaluation started again with the same arguments gives the
+    report of an uninterrupted one.
+
+    On ``KeyboardInterrupt`` (Ctrl-C, SIGINT) queued trials are cancelled, the report is
+    made by the scenario's ``evaluate`` from the finished trials only (the others count as
+    not run) and written with ``"partial": true`` and ``n_done``; the returned document
+    then has ``partial`` true (the CLI exits 130).
+    """
+    import signal
+
+    from lfd_drake.eval.report import EvalContext, Report, write_report
+    from lfd_drake.eval.trials import TrialStore
 
     if config is None:
         config = resolve_config(module, quick)
     if trials is None:
         trials = module.QUICK_TRIALS if quick else module.DEFAULT_TRIALS
     start = time.perf_counter()
-    models = module.teach(config, seed, progress=progress)
+    store = TrialStore(Path(out) / TRIALS_FILE, run_fingerprint(module, seed, config),
+                       resume=resume)
+    if store.n_loaded and progress:
+        print(f"resuming: {store.n_loaded} finished trials from {store.path}", file=sys.stderr,
+              flush=True)
+    elif store.discarded and resume and progress:
+        print(f"not resuming: {store.path} was written by another scenario, seed, "
+              f"configuration or code; starting afresh", file=sys.stderr, flush=True)
     ctx = EvalContext(seed=seed, n_trials=trials, out_dir=out, jobs=jobs, scheduler=scheduler,
-                      progress=progress)
-    report = module.evaluate(config, models, ctx)
-    json_path, _ = write_report(out, module.NAME, seed, config, report,
-                                time.perf_counter() - start)
+                      progress=progress, store=store)
+    partial = False
+    try:
+        models = module.teach(config, seed, progress=progress)
+        report = module.evaluate(config, models, ctx)
+    except KeyboardInterrupt:
+        partial = True
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # the partial report is kept
+        try:
+            ctx.replay = True
+            report = None
+            if "models" in locals():
+                try:
+                    report = module.evaluate(config, models, ctx)
+                except Exception:  # noqa: BLE001 - too few trials for the scenario's tables
+                    report = None
+            if report is None:
+                report = Report(metrics={}, markdown="The evaluation was interrupted before "
+                                "the scenario's tables could be made.",
+                                outcomes=list(ctx.finished.values()))
+            json_path, _ = write_report(out, module.NAME, seed, config, report,
+                                        time.perf_counter() - start, partial=True,
+                                        n_done=ctx.n_done)
+        finally:
+            signal.signal(signal.SIGINT, previous)
+    if not partial:
+        json_path, _ = write_report(out, module.NAME, seed, config, report,
+                                    time.perf_counter() - start)
     return json.loads(json_path.read_text())
 
+
+#: The per-trial results file an evaluation writes into its output directory.
+TRIALS_FILE = "trials.jsonl"
+
+
+def run_fingerprint(module: ModuleType, seed: int, config) -> str:
+    """What makes two evaluations' trials interchangeable: scenario, seed, resolved
+    configuration, lfd_drake version and a hash of the code and model files (lfd_drake,
+    the scenario's sources, the model package)."""
+    import hashlib
+
+    from lfd_drake import __version__
+    from lfd_drake.eval.report import to_jsonable
+
+    h = hashlib.sha256()
+    h.update(json.dumps([module.NAME, int(seed), __version__, to_jsonable(config)],
+                        sort_keys=True, default=repr).encode())
+    for path in _code_files(module):
+        h.update(str(path.name).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+def _code_files(module: ModuleType) -> list[Path]:
+    import lfd_drake
+    from lfd_drake.paths import models_dir
+
+    roots = {Path(lfd_drake.__file__).resolve().parent, models_dir().resolve()}
+    if getattr(module, "__file__", None):
+        roots.add(Path(module.__file__).resolve().parent)
+    files = set()
+    for root in roots:
+        for suffix in ("py", "yaml", "sdf", "urdf", "xml"):
+            files.update(p for p in root.rglob(f"*.{suffix}") if "__pycache__" not in p.parts)
+    return sorted(files)
 
 
 # --------------------------------------------------------------------------- parsers
@@ -229,13 +310,17 @@ def _add_eval_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trials", type=_positive, metavar="N",
                    help="number of trials (default: the scenario's protocol)")
     p.add_argument("--jobs", type=_positive, default=1, metavar="J",
-                   help="local worker processes (default 1)")
+                   help="local worker processes (default 1; capped at the CPU count)")
+    p.add_argument("--force-jobs", action="store_true",
+                   help="use --jobs even when it exceeds the CPU count")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run trials on this Dask scheduler instead of local processes")
     p.add_argument("--seed", type=int, default=0, help="run seed (default 0)")
     p.add_argument("--out", metavar="DIR",
                    help="output directory (default runs/SCENARIO/eval-seedN)")
     p.add_argument("--quick", action="store_true", help="the short variant used by tests")
+    p.add_argument("--no-resume", action="store_true",
+                   help="run every trial again, ignoring DIR/trials.jsonl of an earlier run")
     _add_config_options(p)
 
 
@@ -260,25 +345,112 @@ def _seed_ok(seed: int) -> int:
         raise UsageError(f"lfd-drake: --seed must be >= 0 and < 2**64, got {seed}") from None
 
 
+EXIT_INTERRUPTED = 130
+
+
+def _cpu_count() -> int:
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _jobs_ok(jobs: int, force: bool) -> int:
+    """``--jobs`` capped at the CPU count (one warning line) unless ``--force-jobs``."""
+    cpus = _cpu_count()
+    if jobs > cpus and not force:
+        print(f"lfd-drake: warning: --jobs {jobs} is more than the {cpus} CPUs here; using "
+              f"{cpus} (each worker is a Drake process; --force-jobs keeps {jobs})",
+              file=sys.stderr)
+        return cpus
+    return jobs
+
+
+def check_scheduler(address: str, timeout_s: float = 10.0) -> None:
+    """Raises :class:`UsageError` (one line) unless ``address`` is a Dask scheduler with at
+    least one worker, reachable within ``timeout_s``."""
+    import re
+
+    if not re.fullmatch(r"(tcp|tls)://[^\s:/]+:\d{1,5}", address or ""):
+        raise UsageError(f"lfd-drake: --scheduler must look like tcp://HOST:PORT, got "
+                         f"{address!r}")
+    if not 0 < int(address.rsplit(":", 1)[1]) < 65536:
+        raise UsageError(f"lfd-drake: --scheduler port out of range in {address!r}")
+    import socket
+
+    host, port = address.split("://", 1)[1].rsplit(":", 1)
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise UsageError(f"lfd-drake: cannot reach the Dask scheduler at {address}: "
+                         f"{exc.strerror or exc}") from None
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise UsageError("lfd-drake: --scheduler needs dask.distributed: "
+                         "pip install 'lfd_drake[cluster]'") from None
+    import logging
+
+    quiet = [logging.getLogger(n) for n in ("distributed", "distributed.client",
+                                               "distributed.comm", "tornado", "asyncio")]
+    levels = [lg.level for lg in quiet]
+    for lg in quiet:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        with Client(address, timeout=f"{timeout_s}s") as client:
+            workers = client.scheduler_info().get("workers", {})
+            if not workers:
+                raise UsageError(f"lfd-drake: the Dask scheduler at {address} has no workers")
+    except UsageError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any connection failure is a usage error
+        text = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise UsageError(f"lfd-drake: cannot use the Dask scheduler at {address}: "
+                         f"{text}") from None
+    finally:
+        for lg, level in zip(quiet, levels, strict=True):
+            lg.setLevel(level)
+
+
 def _dispatch(module: ModuleType, args: argparse.Namespace) -> int:
-    """Runs ``run`` or ``evaluate`` for ``module`` with parsed options."""
+    """Runs ``run`` or ``evaluate`` for ``module`` with parsed options.
+
+    Every option is checked before anything is created (output directory, teaching):
+    seed, ``--out``, configuration, and for ``evaluate`` ``--jobs`` (capped at the CPU
+    count unless ``--force-jobs``) and ``--scheduler`` (reachable, with workers).
+    Ctrl-C gives one line and exit status 130; an interrupted ``evaluate`` first writes its
+    partial report (see :func:`evaluate_scenario`).
+    """
     seed = _seed_ok(args.seed)
     if args.out is not None and not args.out.strip():
         raise UsageError("lfd-drake: --out must not be empty")
     config = resolve_config(module, args.quick, args.config, args.sets)  # before any output
-    if args.command == "run":
-        out = _out_dir(args.out, f"runs/{module.NAME}/seed{seed}")
-        doc = run_scenario(module, seed=seed, out=out, record=not args.no_record,
-                           quick=args.quick, config=config)
-    else:
-        out = _out_dir(args.out, f"runs/{module.NAME}/eval-seed{seed}")
-        doc = evaluate_scenario(module, seed=seed, out=out, trials=args.trials,
-                                jobs=args.jobs, scheduler=args.scheduler, quick=args.quick,
-                                config=config)
+    try:
+        if args.command == "run":
+            out = _out_dir(args.out, f"runs/{module.NAME}/seed{seed}")
+            doc = run_scenario(module, seed=seed, out=out, record=not args.no_record,
+                               quick=args.quick, config=config)
+        else:
+            jobs = _jobs_ok(args.jobs, args.force_jobs)
+            if args.scheduler is not None:
+                check_scheduler(args.scheduler)
+            out = _out_dir(args.out, f"runs/{module.NAME}/eval-seed{seed}")
+            doc = evaluate_scenario(module, seed=seed, out=out, trials=args.trials,
+                                    jobs=jobs, scheduler=args.scheduler, quick=args.quick,
+                                    config=config, resume=not args.no_resume)
+            if doc.get("partial"):
+                print(f"lfd-drake: interrupted: {doc['n_done']} trials finished; partial "
+                      f"report in {out / 'report.json'} (the same command resumes)",
+                      file=sys.stderr, flush=True)
+                return EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        print("lfd-drake: interrupted", file=sys.stderr, flush=True)
+        return EXIT_INTERRUPTED
     print(json.dumps(doc["metrics"], indent=2)[:4000])
     print(f"wrote {out}")
     return 0
-
 
 
 def script_main(module: ModuleType, argv: list[str] | None = None) -> int:
@@ -299,6 +471,9 @@ def script_main(module: ModuleType, argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 scenario_main = script_main

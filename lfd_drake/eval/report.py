@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from lfd_drake import __version__
-from lfd_drake.eval.trials import TrialOutcome, run_trials, summarize
+from lfd_drake.eval.trials import NOT_RUN, TrialOutcome, TrialStore, run_trials, summarize
 
 
 def drake_version() -> str:
@@ -146,6 +146,13 @@ class EvalContext:
     """How ``evaluate`` should run its trials, and where it writes.
 
     Scenarios call :meth:`run` for each batch of independent trials of their protocol.
+
+    Attributes:
+        store: Per-trial results file (:class:`~lfd_drake.eval.trials.TrialStore`); a
+            trial found there is not run again, every finished one is appended.
+        replay: Run nothing: :meth:`run` returns the finished trials and, for the others,
+            failed outcomes marked :data:`~lfd_drake.eval.trials.NOT_RUN` (how the report
+            of an interrupted evaluation is made from its finished trials).
     """
 
     seed: int
@@ -154,6 +161,9 @@ class EvalContext:
     jobs: int = 1
     scheduler: str | None = None
     progress: bool = True
+    store: TrialStore | None = None
+    replay: bool = False
+    finished: dict = field(default_factory=dict, repr=False)
 
     def run(self, fn: Callable, config: Any, n_trials: int, *, batch: str, models: Any = None,
             desc: str | None = None) -> list[TrialOutcome]:
@@ -163,23 +173,66 @@ class EvalContext:
         the scenario's ``BATCHES`` key as the name. ``desc`` labels the progress bar
         (default: the batch name).
         """
+        key = _call_key(batch, fn, config, models)
+        done = dict(self.store.done(key)) if self.store is not None and key else {}
+        if self.replay:
+            done.update({i: o for (k, i), o in self.finished.items() if k == key})
+        for i, o in done.items():
+            self.finished[key, i] = o
+
+        def keep(outcome: TrialOutcome) -> None:
+            self.finished[key, outcome.trial_id] = outcome
+            if self.store is not None and key:
+                self.store.put(key, outcome)
+
         return run_trials(fn, config, n_trials, self.seed, models=models, jobs=self.jobs,
-                          scheduler=self.scheduler, progress=self.progress,
-                          desc=batch if desc is None else desc, batch=batch)
+                          scheduler=self.scheduler, progress=self.progress and not self.replay,
+                          desc=batch if desc is None else desc, batch=batch, done=done,
+                          on_outcome=keep, run_missing=not self.replay)
+
+    @property
+    def n_done(self) -> int:
+        """Trials finished so far (ok or failed), over every batch."""
+        return sum(o.error != NOT_RUN for o in self.finished.values())
+
+
+def _call_key(batch: str, fn: Callable, config: Any, models: Any) -> str | None:
+    """Store key of one ``ctx.run`` call: the batch name and a hash of the trial function,
+    configuration and models (``None`` when they cannot be hashed: nothing is stored)."""
+    import hashlib
+    import pickle
+
+    try:
+        h = hashlib.sha256(f"{fn.__module__}.{fn.__qualname__}".encode())
+        h.update(json.dumps(to_jsonable(config), sort_keys=True, default=repr).encode())
+        h.update(pickle.dumps(models, protocol=4))
+    except Exception:  # noqa: BLE001 - an unhashable call is simply not stored
+        return None
+    return f"{batch}:{h.hexdigest()[:20]}"
 
 
 def write_report(out_dir: Path, scenario: str, seed: int, config: Any, report: Report,
-                 wall_time_s: float, paper_md: str = "") -> tuple[Path, Path]:
-    """Writes ``report.json`` and ``report.md`` into ``out_dir``."""
+                 wall_time_s: float, paper_md: str = "", *, partial: bool = False,
+                 n_done: int | None = None) -> tuple[Path, Path]:
+    """Writes ``report.json`` and ``report.md`` into ``out_dir``.
+
+    ``partial``: the evaluation was interrupted; ``report.json`` then also holds
+    ``"partial": true`` and ``n_done`` (trials that finished), and ``report.md`` says so.
+    """
     summary = summarize(report.outcomes)
+    extra = {"partial": True, "n_done": int(summary["n_trials"] if n_done is None
+                                            else n_done)} if partial else {}
     doc = envelope(scenario, seed, config, report.metrics, wall_time_s, trials=summary,
-                   figures=report.figures)
+                   figures=report.figures, **extra)
     json_path = write_json(out_dir / "report.json", doc)
-    lines = [f"# {scenario} — evaluation report", "",
-             f"- seed: {seed}", f"- lfd_drake {__version__}, drake {drake_version()}",
-             f"- wall time: {wall_time_s:.1f} s",
-             f"- trials: {summary['n_ok']} ok, {summary['n_failed']} failed", "",
-             report.markdown.strip(), ""]
+    lines = [f"# {scenario} — evaluation report", ""]
+    if partial:
+        lines += [f"**Partial: the evaluation was interrupted after {extra['n_done']} "
+                  "finished trials; run the same command again to resume.**", ""]
+    lines += [f"- seed: {seed}", f"- lfd_drake {__version__}, drake {drake_version()}",
+              f"- wall time: {wall_time_s:.1f} s",
+              f"- trials: {summary['n_ok']} ok, {summary['n_failed']} failed", "",
+              report.markdown.strip(), ""]
     if summary["failures"]:
         lines += ["## Failed trials", ""]
         for f in summary["failures"]:

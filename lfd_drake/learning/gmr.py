@@ -42,13 +42,14 @@ def _sk_seed(random_state) -> int | None:
     return int(random_state)
 
 
-def check_samples(X, lengths=None, min_samples: int = 1) -> np.ndarray:
+def check_samples(X, lengths=None, min_samples: int = 1, name: str = "X") -> np.ndarray:
     """Validate a sample matrix.
 
     Args:
         X: ``(n_samples, n_features)``.
         lengths: Optional sequence lengths; must be positive and sum to ``n_samples``.
         min_samples: Smallest acceptable ``n_samples``.
+        name: The argument's name in error messages.
 
     Returns:
         ``X`` as a float array.
@@ -56,15 +57,20 @@ def check_samples(X, lengths=None, min_samples: int = 1) -> np.ndarray:
     Raises:
         ValueError: ``X`` not 2-D, NaN/inf in ``X``, too few samples, or bad ``lengths``.
     """
-    x = np.asarray(X, dtype=float)
+    try:
+        x = np.asarray(X, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric (n_samples, n_features) array "
+                         f"({exc})") from None
     if x.ndim != 2:
-        raise ValueError(f"X must be 2-D (n_samples, n_features), got shape {x.shape}")
+        raise ValueError(f"{name} must be 2-D (n_samples, n_features), got shape {x.shape}")
     if x.shape[1] == 0:
-        raise ValueError(f"X must have at least one feature, got shape {x.shape}")
+        raise ValueError(f"{name} must have at least one feature, got shape {x.shape}")
     if not np.all(np.isfinite(x)):
-        raise ValueError("X contains NaN or inf")
+        raise ValueError(f"{name} contains NaN or inf")
     if x.shape[0] < min_samples:
-        raise ValueError(f"need at least {min_samples} samples, got {x.shape[0]}")
+        raise ValueError(f"{name} needs at least {min_samples} samples (rows), got "
+                         f"{x.shape[0]}")
     if lengths is not None:
         ln = np.asarray(lengths, dtype=int).reshape(-1)
         if np.any(ln <= 0) or ln.sum() != x.shape[0]:
@@ -206,9 +212,20 @@ class GMR:
 
     def _set_params(self, weights, means, covariances, component_source) -> None:
         w, mu, cov = validate_mixture(weights, means, covariances)
-        src = np.asarray(component_source, dtype=int).reshape(-1)
+        for k, c in enumerate(cov):
+            if not np.all(np.linalg.eigvalsh(c) > 0):
+                raise ValueError(f"covariances of component {k} is not positive definite")
+        raw = np.asarray(component_source)
+        if raw.dtype.kind not in "iub" and not (raw.dtype.kind == "f" and
+                                                np.all(np.isfinite(raw)) and
+                                                np.all(raw == np.round(raw))):
+            raise ValueError(f"component_source must hold integer labels, got {raw.dtype}")
+        src = raw.astype(int).reshape(-1)
         if src.shape != w.shape:
             raise ValueError(f"component_source must have shape {w.shape}, got {src.shape}")
+        if np.any(src < 0) or np.any(src >= max(1, src.size)):
+            raise ValueError(f"component_source labels must lie in [0, {src.size}), got "
+                             f"{src.tolist()}")
         self.weights_ = w
         self.means_ = mu
         self.covariances_ = cov
@@ -393,17 +410,19 @@ class GMR:
             FileNotFoundError: missing file.
             ModelFileError: corrupt file, other class, unknown schema or missing arrays.
         """
-        from lfd_drake.learning.serialization import ModelFileError
+        from lfd_drake.learning.serialization import invalid_contents, param
 
         arrays, params = load_arrays(path, "GMR")
+        n_samples = param(params, "n_samples", int, path, default=0, cls="GMR")
+        converged = param(params, "converged", bool, path, default=True, cls="GMR")
+        params.pop("n_samples", None)
+        params.pop("converged", None)
         try:
-            n_samples = params.pop("n_samples", 0)
-            converged = params.pop("converged", True)
             obj = cls(**params)
             obj._set_params(arrays["weights"], arrays["means"], arrays["covariances"],
                             arrays["component_source"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(f"{path}: invalid GMR contents ({exc})") from exc
+        except Exception as exc:  # noqa: BLE001 - any failure is a bad file
+            raise invalid_contents(path, "GMR", exc) from exc
         obj.n_samples_ = int(n_samples)
         obj.converged_ = bool(converged)
         return obj

@@ -45,8 +45,8 @@ def mutual_information_scores(W, Y, random_state: int = 0, n_neighbors: int = 3,
     """
     from sklearn.feature_selection import mutual_info_regression
 
-    w = check_samples(W)
-    y = check_samples(Y)
+    w = check_samples(W, name="W")
+    y = check_samples(Y, name="Y")
     if w.shape[0] != y.shape[0]:
         raise ValueError(f"W and Y must have the same number of rows, got {w.shape[0]} and "
                          f"{y.shape[0]}")
@@ -68,8 +68,20 @@ def mutual_information_scores(W, Y, random_state: int = 0, n_neighbors: int = 3,
 
 
 def select_features(scores, k: int) -> np.ndarray:
-    """Indices of the ``k`` largest scores, best first (ties: lower index first)."""
+    """Indices of the ``k`` largest scores, best first (ties: lower index first).
+
+    Raises:
+        ValueError: ``scores`` empty or not finite (a NaN score has no rank: sorting would
+            place it arbitrarily), or ``k`` outside ``[1, len(scores)]``.
+    """
     s = np.asarray(scores, dtype=float).reshape(-1)
+    if s.size == 0:
+        raise ValueError("scores must be non-empty")
+    bad = np.flatnonzero(~np.isfinite(s))
+    if bad.size:
+        raise ValueError(f"scores must be finite, got {s[bad[0]]} at index {int(bad[0])}")
+    if isinstance(k, bool) or int(k) != k:
+        raise ValueError(f"k must be an integer, got {k!r}")
     if not 1 <= int(k) <= s.size:
         raise ValueError(f"k must be in [1, {s.size}], got {k!r}")
     order = sorted(range(s.size), key=lambda i: (-s[i], i))

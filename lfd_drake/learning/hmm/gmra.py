@@ -336,14 +336,31 @@ class GMRa:
             FileNotFoundError: missing file.
             ModelFileError: corrupt file, other class, unknown schema or bad contents.
         """
+        from lfd_drake.learning.serialization import invalid_contents, param
+
         arrays, params = load_arrays(path, "GMRa")
+        reg = param(params, "reg", float, path, cls="GMRa")
+        if not (np.isfinite(reg) and reg >= 0):
+            raise ModelFileError(f"invalid GMRa contents: reg must be finite and >= 0, got "
+                                 f"{reg!r}", path=path, field="reg")
+        hold = param(params, "max_hold_ticks", int, path, default=MAX_HOLD_TICKS, cls="GMRa")
+        for name in ("in_idx", "out_idx"):
+            if name in arrays and arrays[name].dtype.kind not in "iu":
+                raise ModelFileError(f"invalid GMRa contents: {name} must hold integers, got "
+                                     f"{arrays[name].dtype}", path=path, field=name)
         try:
-            return cls(arrays["startprob"], arrays["transmat"], arrays["means"],
-                       arrays["covars"], arrays["in_idx"], arrays["out_idx"],
-                       priors=arrays["priors"], reg=float(params.get("reg", 0.0)),
-                       max_hold_ticks=int(params.get("max_hold_ticks", MAX_HOLD_TICKS)))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(f"{path}: invalid GMRa contents ({exc})") from exc
+            model = cls(arrays["startprob"], arrays["transmat"], arrays["means"],
+                        arrays["covars"], arrays["in_idx"], arrays["out_idx"],
+                        priors=arrays["priors"], reg=reg, max_hold_ticks=hold)
+        except Exception as exc:  # noqa: BLE001 - any failure is a bad file
+            raise invalid_contents(path, "GMRa", exc) from exc
+        d = model.regressor.means.shape[1]
+        covered = np.sort(np.concatenate([model.regressor.in_idx, model.regressor.out_idx]))
+        if not np.array_equal(covered, np.arange(d)):
+            raise ModelFileError(f"invalid GMRa contents: in_idx and out_idx must cover the "
+                                 f"{d} dimensions once, got {covered.tolist()}", path=path,
+                                 field="in_idx")
+        return model
 
 
 def fit_gmra_policy(X_in, Y_out, lengths, n_states: int, random_state: int = 0,
@@ -370,8 +387,8 @@ def fit_gmra_policy(X_in, Y_out, lengths, n_states: int, random_state: int = 0,
     Returns:
         The :class:`GMRa` (``in_idx = 0..d_in-1``, ``out_idx = d_in..``).
     """
-    x = check_samples(X_in, lengths)
-    y = check_samples(Y_out, lengths)
+    x = check_samples(X_in, lengths, name="X_in")
+    y = check_samples(Y_out, lengths, name="Y_out")
     if x.shape[0] != y.shape[0]:
         raise ValueError(f"X_in and Y_out must have the same rows, got {x.shape[0]} and "
                          f"{y.shape[0]}")

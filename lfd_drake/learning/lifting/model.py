@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from lfd_drake.learning.gmr import GMR
+from lfd_drake.learning.hmm.chain import validate_stochastic
 from lfd_drake.learning.lifting.admittance import AdmittanceParams
 from lfd_drake.learning.lifting.guard import GuardCalibration
 from lfd_drake.learning.lifting.roles import LiftingGMR
@@ -100,27 +101,34 @@ def load_lifting_model(path: str | Path) -> LiftingModelFile:
         lfd_drake.learning.serialization.ModelFileError: not a lifting model file, or of an
             unknown format.
     """
-    from lfd_drake.learning.serialization import ModelFileError
+    from lfd_drake.learning.serialization import ModelFileError, invalid_contents, param
 
     arrays, params = load_arrays(path, "LiftingModel")
     fmt = params.get("lifting_format", 1)
-    if not isinstance(fmt, int) or not 1 <= fmt <= LIFTING_FORMAT:
-        raise ModelFileError(f"{path}: lifting_format {fmt!r} is not supported (this version "
-                             f"reads 1..{LIFTING_FORMAT})")
+    if type(fmt) is not int or not 1 <= fmt <= LIFTING_FORMAT:
+        raise ModelFileError(f"lifting_format {fmt!r} is not supported (this version "
+                             f"reads 1..{LIFTING_FORMAT})", path=path, field="lifting_format")
+    cls = "LiftingModel"
+    n_samples = param(params, "n_samples", int, path, cls=cls)
+    threshold = param(params, "guard_threshold", float, path, cls=cls)
+    extra_params = param(params, "extra", dict, path, default={}, cls=cls)
+    if fmt > 1:
+        engage = param(params, "guard_engage_nats", float, path, cls=cls)
+        goal = param(params, "guard_goal_x", (float, type(None)), path, cls=cls)
     try:
         gmr = GMR.from_params(arrays["weights"], arrays["means"], arrays["covariances"],
-                              arrays["component_source"], n_samples=int(params["n_samples"]))
-        hmm = (arrays["startprob"], arrays["transmat"])
+                              arrays["component_source"], n_samples=n_samples)
+        k = gmr.n_components_
+        hmm = (validate_stochastic("startprob", arrays["startprob"], (k,)),
+               validate_stochastic("transmat", arrays["transmat"], (k, k)))
         if fmt == 1:
-            guard = GuardCalibration(float(params["guard_threshold"]))
+            guard = GuardCalibration(threshold)
         else:
-            goal = params.get("guard_goal_x")
-            guard = GuardCalibration(float(params["guard_threshold"]),
-                                     float(params["guard_engage_nats"]),
+            guard = GuardCalibration(threshold, engage,
                                      float("nan") if goal is None else float(goal))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ModelFileError(f"{path}: invalid LiftingModel contents ({exc!r})") from exc
-    extra = {"params": dict(params.get("extra", {})),
+    except Exception as exc:  # noqa: BLE001 - any failure is a bad file
+        raise invalid_contents(path, cls, exc) from exc
+    extra = {"params": dict(extra_params),
              "arrays": {k[len("extra__"):]: v for k, v in arrays.items()
                         if k.startswith("extra__")}}
     return LiftingModelFile(gmr, hmm, guard, extra)
@@ -195,15 +203,34 @@ class LiftModels:
         path = Path(path)
         if path.is_dir():
             path = path / MODEL_FILE
+        from lfd_drake.learning.serialization import ModelFileError
+
         f = load_lifting_model(path)
         arrays = f.extra["arrays"]
         demos = {}
         for role in ("leader", "follower"):
             data = arrays.get(f"demos_{role}", np.zeros((0, 3)))
-            cuts = np.cumsum(arrays.get(f"demo_lengths_{role}", np.zeros(0, dtype=int)))[:-1]
+            lengths = arrays.get(f"demo_lengths_{role}", np.zeros(0, dtype=int))
+            field = f"extra__demos_{role}"
+            if data.ndim != 2 or data.shape[1] != 3 or not np.all(np.isfinite(data)):
+                raise ModelFileError(f"invalid LiftingModel contents: demos_{role} must be a "
+                                     f"finite (N, 3) array, got shape {data.shape}", path=path,
+                                     field=field)
+            if lengths.ndim != 1 or lengths.dtype.kind not in "iu" or np.any(lengths < 1) or \
+                    int(lengths.sum()) != len(data):
+                raise ModelFileError(f"invalid LiftingModel contents: demo_lengths_{role} must "
+                                     f"be positive integers summing to {len(data)}", path=path,
+                                     field=f"extra__demo_lengths_{role}")
+            cuts = np.cumsum(lengths)[:-1]
             demos[role] = [a for a in np.split(data, cuts) if len(a)]
+        stats = f.extra["params"].get("demo_stats", {})
+        jerk = stats.get("max_jerk", 1.0) if isinstance(stats, dict) else None
+        if not isinstance(stats, dict) or isinstance(jerk, bool) or \
+                not isinstance(jerk, (int, float)) or not np.isfinite(jerk) or jerk < 0:
+            raise ModelFileError("invalid LiftingModel contents: demo_stats must be an object "
+                                 "(with a finite max_jerk >= 0)", path=path, field="demo_stats")
         return cls(gmr=f.gmr, hmm=f.hmm, guard_threshold=f.guard.threshold, demos=demos,
-                   demo_stats=dict(f.extra["params"].get("demo_stats", {})),
+                   demo_stats=dict(stats),
                    guard_engage_nats=f.guard.engage_nats, guard_goal_x=f.guard.goal_x)
 
 

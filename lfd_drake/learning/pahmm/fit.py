@@ -83,10 +83,18 @@ def fit_left_right_categorical(symbols, n_states: int, n_symbols: int,
     """
     from hmmlearn.hmm import CategoricalHMM
 
-    x = np.asarray(symbols, dtype=int).reshape(-1)
+    raw = np.asarray(symbols)
+    if raw.size and (raw.dtype.kind not in "iub" and not (
+            raw.dtype.kind == "f" and np.all(np.isfinite(raw)) and np.all(raw == np.round(raw)))):
+        raise ValueError(f"symbols must be integer symbol indices, got dtype {raw.dtype}")
+    x = raw.astype(int).reshape(-1)
+    if isinstance(n_states, bool) or int(n_states) != n_states or n_states < 1:
+        raise ValueError(f"n_states must be an integer >= 1, got {n_states!r}")
+    if isinstance(n_symbols, bool) or int(n_symbols) != n_symbols or n_symbols < 1:
+        raise ValueError(f"n_symbols must be an integer >= 1, got {n_symbols!r}")
     n = int(n_states)
     if len(x) < n:
-        raise ValueError(f"need at least n_states={n} symbols, got {len(x)}")
+        raise ValueError(f"symbols must hold at least n_states={n} symbols, got {len(x)}")
     if x.min() < 0 or x.max() >= n_symbols:
         raise ValueError(f"symbols must lie in [0, {n_symbols}), got {x.min()}..{x.max()}")
     labels = (np.arange(len(x)) * n) // len(x)
@@ -215,6 +223,26 @@ class _QuietHmmlearn:
         self._logger.setLevel(self._level)
 
 
+def check_segment(segment, name: str = "segment") -> np.ndarray:
+    """A ``(T, D)`` training segment with ``T >= 1`` and, in every column, at least one
+    finite value (missing frames are interpolated; a column with no value at all, e.g. an
+    all-NaN segment, would be invented, not learned). Inf is refused.
+
+    Raises:
+        ValueError: naming ``name`` and what is wrong.
+    """
+    z = np.asarray(segment, dtype=float)
+    if z.ndim != 2 or z.shape[0] < 1 or z.shape[1] < 1:
+        raise ValueError(f"{name} must be a non-empty (T, D) array, got shape {z.shape}")
+    if np.isinf(z).any():
+        raise ValueError(f"{name} contains inf (missing values must be NaN)")
+    empty = np.flatnonzero(~np.isfinite(z).any(axis=0))
+    if empty.size:
+        raise ValueError(f"{name} has no finite value in column(s) {empty.tolist()} "
+                         f"(all-NaN: nothing to learn from)")
+    return z
+
+
 def _fit_gaussian_lr(segments: list[np.ndarray], n_states: int, min_covar: float, seed: int,
                      tied_variance: bool = True):
     """Left-right diagonal Gaussian HMMs, one per (standardised) segment.
@@ -246,6 +274,12 @@ def _fit_gaussian_lr(segments: list[np.ndarray], n_states: int, min_covar: float
         ``(startprobs, transmats, means, variances, paths)`` stacked over segments, with
         ``paths`` the demonstration's Viterbi state sequences.
     """
+    if isinstance(n_states, bool) or int(n_states) != n_states or n_states < 1:
+        raise ValueError(f"n_states must be an integer >= 1, got {n_states!r}")
+    if len(segments) == 0:
+        raise ValueError("segments must hold at least one segment, got none")
+    for i, z_raw in enumerate(segments):
+        check_segment(z_raw, f"segments[{i}]")
     sp, tm, mu, var, paths, zs = [], [], [], [], [], []
     for i, z_raw in enumerate(segments):
         z = fill_nan(np.asarray(z_raw, dtype=float))

@@ -33,6 +33,7 @@ from lfd_drake.learning.pahmm.fit import (
     _fit_gaussian_lr,
     _per_state_mean,
     _standardiser,
+    check_segment,
     fit_left_right_categorical,
     fit_rest_model,
     sticky_rest_object_model,
@@ -46,7 +47,13 @@ from lfd_drake.learning.segmentation import (
     fill_nan,
     segment_by_rest,
 )
-from lfd_drake.learning.serialization import ModelFileError, load_arrays, save_arrays
+from lfd_drake.learning.serialization import (
+    ModelFileError,
+    invalid_contents,
+    load_arrays,
+    save_arrays,
+)
+from lfd_drake.learning.validation import check_finite, check_int, check_real, check_stochastic
 
 __all__ = ["OBJECT_INPUTS", "PaHMM", "SingleLayerHMM", "single_layer_observations"]
 
@@ -116,11 +123,23 @@ class _HMMBank:
         arrays, params = load_arrays(path, cls.CLASS)
         settings = {**cls._LEGACY_SETTINGS, **{s: params[s] for s in cls._SETTINGS
                                                 if s in params}}
+        names = params.get("names")
+        if not (isinstance(names, list) and names and
+                all(isinstance(n, str) and n for n in names)):
+            raise ModelFileError(f"invalid {cls.CLASS} contents: parameter 'names' must be a "
+                                 f"non-empty list of names, got {names!r}", path=path,
+                                 field="names")
+        for s in ("anchored", "observe_none", "use_rest", "reset_at_rest"):
+            if s in settings and not isinstance(settings[s], bool):
+                raise ModelFileError(f"invalid {cls.CLASS} contents: parameter {s!r} must be "
+                                     f"true or false, got {settings[s]!r}", path=path, field=s)
         try:
-            return cls(params["names"], *(arrays[a] for a in cls._ARRAYS), **settings,
+            return cls(names, *(arrays[a] for a in cls._ARRAYS), **settings,
                        **{a: arrays[a] for a in cls._OPTIONAL_ARRAYS if a in arrays})
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(f"{path}: invalid {cls.CLASS} contents ({exc})") from exc
+        except ModelFileError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - any constructor failure is a bad file
+            raise invalid_contents(path, cls.CLASS, exc) from exc
 
     def _init_gaussian(self, startprobs, transmats, means, variances, feature_mean,
                        feature_std, window):
@@ -130,12 +149,22 @@ class _HMMBank:
         self.variances = np.asarray(variances, dtype=float)
         self.feature_mean = np.asarray(feature_mean, dtype=float)
         self.feature_std = np.asarray(feature_std, dtype=float)
+        if self.means.ndim != 3 or 0 in self.means.shape:
+            raise ValueError(f"means must have shape (M, N, D) with M, N, D >= 1, got "
+                             f"{self.means.shape}")
         M, N, D = self.means.shape
         if self.variances.shape != (M, N, D) or self.transmats.shape != (M, N, N):
             raise ValueError("inconsistent Gaussian HMM arrays")
         if self.feature_mean.shape != (D,) or self.feature_std.shape != (D,):
             raise ValueError(f"feature_mean/feature_std must have shape ({D},)")
-        self.window = int(window)
+        # The checks a fitted model passes (a model file must pass them too).
+        check_stochastic("startprobs", self.startprobs, (M, N))
+        check_stochastic("transmats", self.transmats, (M, N, N))
+        check_finite("means", self.means)
+        check_finite("variances", self.variances, positive=True)
+        check_finite("feature_mean", self.feature_mean)
+        check_finite("feature_std", self.feature_std, positive=True)
+        self.window = check_int("window", window, 1)
         self._window_start = np.full((M, N), 1.0 / N)  # for anchored=False
 
     def _init_rest(self, rest_mean, rest_variance, use_rest: bool,
@@ -332,14 +361,28 @@ class PaHMM(_HMMBank):
                             ("theta", theta), ("k", k), ("c", c)):
             setattr(self, name, np.asarray(value, dtype=float))
         self.cooperative = np.asarray(cooperative, dtype=bool)
-        if self.theta.shape[:2] != (M, N) or self.k.shape != (M, N, 3) or \
+        if self.theta.shape != (M, N, N_ANGLES) or self.k.shape != (M, N, 3) or \
                 self.c.shape != (M, N) or self.cooperative.shape != (M,):
             raise ValueError("response arrays must be (M, N, ...) and cooperative (M,)")
-        if gamma < 0:
-            raise ValueError(f"gamma must be >= 0, got {gamma!r}")
-        self.gamma = float(gamma)
-        self.min_observed = int(min_observed)
-        self.none_threshold = float(none_threshold)
+        if self.obj_startprobs.ndim != 2 or self.obj_startprobs.shape[0] != M or \
+                self.obj_emissions.ndim != 3:
+            raise ValueError(f"obj_startprobs must be (M={M}, P) and obj_emissions (M, P, K), "
+                             f"got {self.obj_startprobs.shape} and {self.obj_emissions.shape}")
+        P = self.obj_startprobs.shape[1]
+        check_stochastic("obj_startprobs", self.obj_startprobs, (M, P))
+        check_stochastic("obj_transmats", self.obj_transmats, (M, P, P))
+        check_stochastic("obj_emissions", self.obj_emissions,
+                         (M, P, self.obj_emissions.shape[2]))
+        check_finite("theta", self.theta)
+        check_finite("k", self.k)
+        check_finite("c", self.c, nonnegative=True)
+        if self.rest_mean is not None:
+            check_finite("rest_mean", self.rest_mean)
+            check_finite("rest_variance", self.rest_variance, positive=True)
+            check_stochastic("rest_obj_emission", self.rest_obj_emission, (N_OBJECT_STATES,))
+        self.gamma = check_real("gamma", gamma, minimum=0.0)
+        self.min_observed = check_int("min_observed", min_observed, 0)
+        self.none_threshold = check_real("none_threshold", none_threshold)
         self._init_rest_window(rest_window)
         P = self.obj_startprobs.shape[1]
         self._obj_window_start = np.full((M, P), 1.0 / P)
@@ -648,9 +691,17 @@ class SingleLayerHMM(_HMMBank):
         self._init_gaussian(startprobs, transmats, means, variances, feature_mean,
                             feature_std, window)
         self._init_rest(rest_mean, rest_variance, use_rest, rest_weights)
+        M = self.means.shape[0]
+        if len(self.names) != M:
+            raise ValueError(f"{len(self.names)} names for {M} behaviours")
         self.cooperative = np.asarray(cooperative, dtype=bool)
-        self.min_observed = int(min_observed)
-        self.none_threshold = float(none_threshold)
+        if self.cooperative.shape != (M,):
+            raise ValueError(f"cooperative must have shape ({M},), got {self.cooperative.shape}")
+        if self.rest_mean is not None:
+            check_finite("rest_mean", self.rest_mean)
+            check_finite("rest_variance", self.rest_variance, positive=True)
+        self.min_observed = check_int("min_observed", min_observed, 0)
+        self.none_threshold = check_real("none_threshold", none_threshold)
         self.label = str(label)
         self._init_rest_window(rest_window)
         self.reset()
@@ -682,7 +733,12 @@ class SingleLayerHMM(_HMMBank):
         std)`` for the leading columns (the joint features), e.g. the PaHMM's, so that both
         recognisers measure the joints in the same units (same variance floor); the other
         columns are standardised on the segments."""
-        segs = [np.asarray(s, dtype=float) for s in segments]
+        names = list(names)
+        if not names or len(names) != len(segments):
+            raise ValueError(f"names and segments must be non-empty and of the same length, "
+                             f"got {len(names)} names and {len(segments)} segments")
+        segs = [check_segment(s, f"segments[{i}] ({names[i]!r})")
+                for i, s in enumerate(segments)]
         mu, sd = _standardiser(np.concatenate(segs))
         if standardiser is not None:
             m0, s0 = (np.asarray(a, dtype=float).reshape(-1) for a in standardiser)

@@ -19,6 +19,7 @@ from lfd_drake.learning.lifting.admittance import (
     AdmittanceParams,
 )
 from lfd_drake.learning.lifting.roles import LiftingGMR
+from lfd_drake.systems.guards import InputGuard
 
 __all__ = ["GMRAdmittanceController"]
 
@@ -51,8 +52,13 @@ class GMRAdmittanceController(LeafSystem):
         - law_state
 
     ``role_split`` is ``[p_leader, p_follower]``, the summed responsibilities of the
-    components learned while the robot led / followed; ``fault`` is 1 while the last force
-    sample was not finite; ``targets`` is ``[xd_hat, x_hat]``; ``law_state`` is the whole
+    components learned while the robot led / followed; ``fault`` is 1 while the last sample
+    of any input was unusable: NaN, inf, or beyond the port's declared bound
+    (``position_bound``, ``velocity_bound``, ``force_bound``; an impossible reading is a
+    fault, not data). During a fault the law's state is held (the reference velocity decays
+    after ``fault_hold_ticks``), ``x_ref`` is not pulled towards the glitch, and every
+    output stays finite; the next good sample continues from the held state;
+    ``targets`` is ``[xd_hat, x_hat]``; ``law_state`` is the whole
     state vector of :class:`~lfd_drake.learning.lifting.admittance.AdmittanceLaw`
     (layout :data:`~lfd_drake.learning.lifting.admittance.STATE_NAMES`, for logging).
 
@@ -67,10 +73,13 @@ class GMRAdmittanceController(LeafSystem):
         x0: Initial height (initial ``x_ref``).
         hmm: Optional ``(startprob, transmat)``: HMM forward-variable weights.
         x_ref_window: Anti-windup bound on ``|x_ref - x|`` (m).
+        position_bound, velocity_bound, force_bound: Largest possible magnitudes of the
+            ``position`` (m), ``velocity`` (m/s) and ``wrist_force`` (N) samples.
     """
 
     def __init__(self, model: LiftingGMR, params: AdmittanceParams, x0: float = 0.8, hmm=None,
-                 x_ref_window: float = 0.03):
+                 x_ref_window: float = 0.03, position_bound: float = 10.0,
+                 velocity_bound: float = 10.0, force_bound: float = 1e4):
         super().__init__()
         if not isinstance(model, LiftingGMR):
             raise TypeError(f"model must be a LiftingGMR, got {type(model).__name__}")
@@ -79,6 +88,9 @@ class GMRAdmittanceController(LeafSystem):
         self._dt = float(params.dt)
         self._in = [self.DeclareVectorInputPort(name, 1)
                     for name in ("position", "velocity", "wrist_force")]
+        self._guards = [InputGuard(name, 1, bound) for name, bound in (
+            ("position", position_bound), ("velocity", velocity_bound),
+            ("wrist_force", force_bound))]
         self._state = self.DeclareDiscreteState(self.law.initial_state())
         self._desired = self.DeclareDiscreteState(np.array([x0, 0.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(params.dt, 0.0, self._update)
@@ -107,10 +119,12 @@ class GMRAdmittanceController(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).value()
-        x = self._in[0].Eval(context)[0]
-        xd = self._in[1].Eval(context)[0]
-        f = self._in[2].Eval(context)[0]
-        new = self.law.step(s, x, xd, f)
+        x, xd, f = (g.read_scalar(port, context) for g, port in zip(self._guards, self._in,
+                                                                     strict=True))
+        new = self.law.step(s, x, xd, f)  # NaN (unusable) -> the law's fault policy
+        if not np.all(np.isfinite(new[[XD_STAR, XD_HAT, X_HAT, P_LEADER, GUARD_ALPHA]])):
+            new = np.array(s, dtype=float)  # defence in depth: never store a NaN command
+            new[FAULT] = 1.0
         x_ref = context.get_discrete_state(self._desired).GetAtIndex(0) + self._dt * new[XD_STAR]
         if np.isfinite(x):
             lo, hi = x - self._window, x + self._window

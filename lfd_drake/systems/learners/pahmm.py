@@ -9,6 +9,7 @@ from pydrake.systems.framework import LeafSystem
 from lfd_drake.learning.features.objects import N_OBJECT_STATES
 from lfd_drake.learning.features.skeleton import N_FEATURES
 from lfd_drake.learning.pahmm import PaHMM, Recognition
+from lfd_drake.systems.guards import InputGuard
 from lfd_drake.systems.sensors.skeleton_tracker import RATE_HZ
 
 __all__ = ["PaHMMRecognizer"]
@@ -33,7 +34,15 @@ class PaHMMRecognizer(LeafSystem):
     (cooperative fraction in [0, 1]); NaN while none; ``rest_confidence``: the confidence of
     the model's rest hypothesis ("user at rest" -- on the last ``rest_window`` frames with
     the two-stage decision, :func:`~lfd_drake.learning.pahmm.decide_two_stage`; NaN for a
-    model without one).
+    model without one); ``fault``: 1 when the last sample had an unusable entry (a missing
+    or impossible feature, an object state that is neither a state nor ``-1``).
+
+    Bad samples: a feature that is inf or beyond ``feature_bound`` (the features are arm
+    angles in rad and their rates in rad/s; no arm moves at 1e3 rad/s) is a fault, not
+    data: it is treated like an occluded feature (NaN, marginalised), so a glitch can
+    neither overflow the Gaussian terms nor be recognised as a behaviour, and ``fault``
+    reads 1 for that tick. An object state that is not one of the states is "not
+    observed". ``behaviour``, ``confidence`` and ``state`` are always finite.
 
     .. pydrake_system::
 
@@ -49,22 +58,25 @@ class PaHMMRecognizer(LeafSystem):
         - response_k
         - response_c
         - rest_confidence
+        - fault
 
     Args:
         model: A fitted :class:`~lfd_drake.learning.pahmm.PaHMM`.
         rate_hz: Update rate (the tracker's).
+        feature_bound: Largest possible magnitude of a feature (rad, rad/s).
     """
 
-    def __init__(self, model: PaHMM, rate_hz: float = RATE_HZ):
+    def __init__(self, model: PaHMM, rate_hz: float = RATE_HZ, feature_bound: float = 1e3):
         super().__init__()
         if not isinstance(model, PaHMM):
             raise TypeError(f"model must be a PaHMM, got {type(model).__name__}")
         self.model = model
         M = model.n_behaviours
         self._features = self.DeclareVectorInputPort("user_features", N_FEATURES)
+        self._guard = InputGuard("user_features", N_FEATURES, feature_bound)
         self._object = self.DeclareVectorInputPort("object_state", 1)
         self._state = self.DeclareAbstractState(AbstractValue.Make(
-            {"online": model.new_state(), "rec": Recognition(-1, np.zeros(M))}))
+            {"online": model.new_state(), "rec": Recognition(-1, np.zeros(M)), "fault": 0.0}))
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / rate_hz, 0.0, self._update)
         tick = {self.abstract_state_ticket(self._state)}
         outs = (("behaviour", 1, lambda r: [r.behaviour]),
@@ -76,6 +88,9 @@ class PaHMMRecognizer(LeafSystem):
                 ("rest_confidence", 1, lambda r: [r.rest]))
         for name, n, get in outs:
             self.DeclareVectorOutputPort(name, n, self._out(get), tick)
+        self.DeclareVectorOutputPort(
+            "fault", 1, lambda c, o: o.SetAtIndex(
+                0, c.get_abstract_state(self._state).get_value().get("fault", 0.0)), tick)
 
     def _out(self, get):
         def calc(context, output):
@@ -85,7 +100,10 @@ class PaHMMRecognizer(LeafSystem):
 
     def _update(self, context, state):
         s = state.get_mutable_abstract_state(self._state).get_mutable_value()
-        x = np.asarray(self._features.Eval(context), dtype=float)
+        raw = np.asarray(self._features.Eval(context), dtype=float)
+        x = self._guard.clean(raw)
         sym = float(self._object.Eval(context)[0])
+        s["fault"] = float(bool(np.any(np.isnan(x))) or
+                           not (sym == -1 or (np.isfinite(sym) and 0 <= sym < N_OBJECT_STATES)))
         symbol = int(sym) if np.isfinite(sym) and 0 <= sym < N_OBJECT_STATES else -1
         s["rec"] = self.model.step(x, symbol, state=s["online"])

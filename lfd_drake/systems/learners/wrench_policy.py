@@ -12,6 +12,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from lfd_drake.learning.hmm.gmra import GMRa, GMRaState
+from lfd_drake.systems.guards import InputGuard, clip_finite
 from lfd_drake.systems.sensors.force_torque import WRENCH_CHANNELS
 
 __all__ = ["GMRPolicy", "GMRaPolicy"]
@@ -23,7 +24,8 @@ class _WrenchPolicyBase(LeafSystem):
     _GMR = False
 
     def __init__(self, gmra: GMRa, channels, period: float = 0.01, n_joints: int = 6,
-                 max_hold_ticks: int | None = None):
+                 max_hold_ticks: int | None = None, wrench_bound: float = 1e4,
+                 max_joint_speed: float | None = None):
         LeafSystem.__init__(self)
         if not isinstance(gmra, GMRa):
             raise TypeError(f"model must be a GMRa, got {type(gmra).__name__}")
@@ -46,6 +48,11 @@ class _WrenchPolicyBase(LeafSystem):
                         max_hold_ticks=int(max_hold_ticks))
         self.model = gmra
         self.channels = ch
+        self._guard = InputGuard("wrench", 6, wrench_bound)
+        self.max_joint_speed = _speed_limit(gmra) if max_joint_speed is None else \
+            float(max_joint_speed)
+        if not self.max_joint_speed > 0:
+            raise ValueError(f"max_joint_speed must be > 0, got {max_joint_speed!r}")
         self._N = gmra.n_states
         self._n_out = int(n_joints)
         self._state = self.DeclareDiscreteState(gmra.initial_state().to_vector())
@@ -65,14 +72,15 @@ class _WrenchPolicyBase(LeafSystem):
                                      self._N, self._n_out)
 
     def _update(self, context, discrete_state):
-        x = np.asarray(self.get_input_port(0).Eval(context), dtype=float)[self.channels]
+        x = self._guard.read(self.get_input_port(0), context)[self.channels]
         new = self.model.advance(self.policy_state(context),
                                  x if np.all(np.isfinite(x)) else None, gmr=self._GMR)
         discrete_state.get_mutable_vector(self._state).SetFromVector(new.to_vector())
 
     def _calc_y(self, context, output):
         v = context.get_discrete_state(self._state).get_value()
-        output.SetFromVector(v[self._N:self._N + self._n_out])
+        lim = self.max_joint_speed
+        output.SetFromVector(clip_finite(v[self._N:self._N + self._n_out], -lim, lim, 0.0))
 
     def _calc_alpha(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state).get_value()[:self._N])
@@ -86,6 +94,16 @@ class _WrenchPolicyBase(LeafSystem):
         return self.policy_state(context).n_dropouts
 
 
+def _speed_limit(gmra: GMRa) -> float:
+    """Default command limit: twice the largest speed the demonstrations explain (each
+    state's output mean plus four standard deviations, over every joint)."""
+    r = gmra.regressor
+    mu = np.abs(r.means[:, r.out_idx])
+    sd = np.sqrt(np.maximum(np.diagonal(r.covariances[:, r.out_idx][:, :, r.out_idx],
+                                        axis1=1, axis2=2), 0.0))
+    return float(2.0 * np.max(mu + 4.0 * sd))
+
+
 class GMRaPolicy(_WrenchPolicyBase):
     """HMM/GMRa policy, eq. (8): joint velocities from the wrench and its history.
 
@@ -95,7 +113,8 @@ class GMRaPolicy(_WrenchPolicyBase):
     discrete state, and the command is ``omega = sum_i alpha(i) [mu_w,i + S_wT,i S_TT,i^-1
     (T - mu_T,i)]`` (:meth:`lfd_drake.learning.hmm.gmra.GMRa.advance`).
 
-    Dropouts (NaN or inf in a selected channel) follow the model's one policy: ``alpha``
+    Dropouts (NaN, inf or beyond ``wrench_bound`` in a selected channel: an impossible
+    wrench is a fault, not data) follow the model's one policy: ``alpha``
     is held (not propagated), the last command is held for ``max_hold_ticks`` ticks and is
     zero afterwards, and ``dropout`` reads 1; the next good sample continues the recursion
     from the held ``alpha``. An observation impossible under every reachable state restarts
@@ -118,6 +137,10 @@ class GMRaPolicy(_WrenchPolicyBase):
         n_joints: Size of the command port (must equal the model's outputs).
         max_hold_ticks: Ticks the last command is held during a dropout (default the
             model's ``max_hold_ticks``; another value runs a copy of the model with it).
+        wrench_bound: Largest possible magnitude of a wrench entry (N, N m; default 1e4).
+        max_joint_speed: ``joint_velocity_command`` is clipped to ``+-max_joint_speed``
+            (rad/s) and is never NaN; default twice the largest speed the model's states
+            explain (output mean + 4 sd), so a legitimate command is never clipped.
 
     Raises:
         ValueError: the model's input/output sizes do not match ``channels``/``n_joints``.

@@ -6,6 +6,8 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from lfd_drake.systems.guards import InputGuard
+
 __all__ = ["GravityFeedforward"]
 
 
@@ -24,6 +26,10 @@ class GravityFeedforward(LeafSystem):
     time step, so that it sees every posture the plant steps through -- with the same rule
     the output applies (the output is that of a cache updated at every plant step).
 
+    An unusable ``arm_state`` (NaN, inf, or beyond ``state_bound``) keeps the anchor's
+    torques (zero before the first usable posture), so ``actuation`` stays finite (held,
+    the single output port is kept).
+
     .. pydrake_system::
 
         name: GravityFeedforward
@@ -38,10 +44,11 @@ class GravityFeedforward(LeafSystem):
         ball_body: Optional free body the controller does not model (parked at z = -50 m).
         period: The plant's time step (s).
         tolerance: Largest joint motion (rad) that reuses the anchor's torques.
+        state_bound: Largest possible magnitude of an arm state entry (rad, rad/s).
     """
 
     def __init__(self, plant, arm, ball_body=None, period: float = 1e-3,
-                 tolerance: float = 1e-4):
+                 tolerance: float = 1e-4, state_bound: float = 1e3):
         LeafSystem.__init__(self)
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period!r}")
@@ -58,9 +65,11 @@ class GravityFeedforward(LeafSystem):
         # state: [anchor set (0/1), anchor q (n), anchor u (n_u)]
         self._state = self.DeclareDiscreteState(np.zeros(1 + self._n + self._n_u))
         self.DeclareVectorInputPort("arm_state", 2 * plant.num_velocities(arm))
+        self._guard = InputGuard("arm_state", 2 * plant.num_velocities(arm), state_bound)
         self.DeclareInitializationDiscreteUpdateEvent(self._init)
         self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, self._update)
         self.DeclareVectorOutputPort("actuation", self._n_u, self._calc)
+
 
     def _torques(self, q) -> np.ndarray:
         self._plant.SetPositions(self._ctx, self._arm, q)
@@ -70,12 +79,16 @@ class GravityFeedforward(LeafSystem):
     def _anchor(self, context) -> tuple[bool, np.ndarray, np.ndarray]:
         """``(reuse, q, u)``: whether the anchor's torques apply to the current posture."""
         s = context.get_discrete_state(self._state).get_value()
-        q = self.get_input_port(0).Eval(context)[:self._n]
         q_a = s[1:1 + self._n]
+        if not self._guard.ok(self.get_input_port(0).Eval(context)):
+            return True, q_a, s[1 + self._n:]  # hold the anchor's torques (zero if unset)
+        q = self.get_input_port(0).Eval(context)[:self._n]
         reuse = s[0] > 0 and not np.max(np.abs(q - q_a)) > self._tol
         return reuse, q, s[1 + self._n:]
 
     def _init(self, context, discrete_state):
+        if not self._guard.ok(self.get_input_port(0).Eval(context)):
+            return EventStatus.Succeeded()  # no usable posture yet: anchor unset, u = 0
         q = np.array(self.get_input_port(0).Eval(context)[:self._n])
         discrete_state.get_mutable_vector(self._state).SetFromVector(
             np.concatenate([[1.0], q, self._torques(q)]))

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from lfd_drake.systems.guards import InputGuard
+
 __all__ = ["JointVelocityIntegrator"]
 
 
@@ -14,7 +16,9 @@ class JointVelocityIntegrator(LeafSystem):
     ``q_ref`` lives in discrete state and is integrated every ``period``
     (``q_ref += omega dt``, explicit Euler), starting from ``q0``; the desired velocity is
     the command itself, so the plant's joint PD tracks the integrated reference with
-    velocity feed-forward. Non-finite commands are treated as zero velocity.
+    velocity feed-forward. Unusable commands (NaN, inf, or beyond ``velocity_bound``) are
+    treated as zero velocity: the reference holds and the desired velocity reads 0 (the
+    fault shows in-band; the system keeps its single output port).
 
     .. pydrake_system::
 
@@ -28,11 +32,15 @@ class JointVelocityIntegrator(LeafSystem):
         q0: Initial reference (n,).
         period: Integration period (s).
         q_lower, q_upper: Optional joint limits; the reference is clipped to them.
+        velocity_bound: Largest possible magnitude of a command entry (rad/s).
     """
 
-    def __init__(self, q0, period: float, q_lower=None, q_upper=None):
+    def __init__(self, q0, period: float, q_lower=None, q_upper=None,
+                 velocity_bound: float = 100.0):
         LeafSystem.__init__(self)
         q0 = np.asarray(q0, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be finite, got {q0.tolist()}")
         if not period > 0:
             raise ValueError(f"period must be > 0, got {period!r}")
         self._n = q0.size
@@ -41,11 +49,12 @@ class JointVelocityIntegrator(LeafSystem):
         self._hi = np.full(self._n, np.inf) if q_upper is None else np.asarray(q_upper)
         self._state = self.DeclareDiscreteState(q0)
         self.DeclareVectorInputPort("joint_velocity", self._n)
+        self._guard = InputGuard("joint_velocity", self._n, velocity_bound)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         self.DeclareVectorOutputPort("desired_state", 2 * self._n, self._calc)
 
     def _omega(self, context):
-        w = np.array(self.get_input_port(0).Eval(context), dtype=float)
+        w = self._guard.read(self.get_input_port(0), context)
         w[~np.isfinite(w)] = 0.0
         return w
 

@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from lfd_drake.learning.filters import design_lowpass, sos_initial_state, sos_step
+from lfd_drake.systems.guards import InputGuard
 
 __all__ = ["ButterworthLowPass"]
 
@@ -18,8 +19,11 @@ class ButterworthLowPass(LeafSystem):
     (:func:`lfd_drake.learning.filters.sos_step`). The first good sample initialises the
     state in steady state (no start-up transient from the sensor's offset).
 
-    Dropouts: a sample with NaN leaves the filter state unchanged (held), the output
-    becomes NaN and ``dropout`` is 1; the next good sample continues from the held state.
+    Dropouts: a sample with NaN, +-inf or an entry beyond ``bound``
+    (:class:`~lfd_drake.systems.guards.InputGuard`: an impossible reading is a fault, not
+    data) leaves the filter state unchanged (held), the output becomes NaN ("no reading")
+    and ``dropout`` is 1; the next good sample continues from the held state, so ``y`` is
+    never inf and never follows a glitch.
     Before the first good sample the output is NaN and ``dropout`` is 1 as well, so that
     nothing downstream (a logged demonstration, a policy) takes the unset state for a
     zero wrench.
@@ -38,11 +42,15 @@ class ButterworthLowPass(LeafSystem):
         cutoff_hz: Cut-off frequency.
         period: Sample period (s).
         order: Filter order.
+        bound: Largest possible magnitude of an input entry (default 1e6, beyond any force,
+            torque or position of these scenes).
     """
 
-    def __init__(self, size: int, cutoff_hz: float, period: float, order: int = 2):
+    def __init__(self, size: int, cutoff_hz: float, period: float, order: int = 2,
+                 bound: float = 1e6):
         LeafSystem.__init__(self)
         self._size = int(size)
+        self._guard = InputGuard("u", self._size, bound)
         self.sos = design_lowpass(cutoff_hz, 1.0 / period, order)
         self._ns = self.sos.shape[0]
         nz = self._ns * 2 * self._size
@@ -62,7 +70,7 @@ class ButterworthLowPass(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value().copy()
-        u = self.get_input_port(0).Eval(context)
+        u = self._guard.read(self.get_input_port(0), context)
         n = self._size
         if np.isnan(u).any():
             s[:n] = np.nan

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from lfd_drake.systems.guards import InputGuard
+
 __all__ = ["STANDARD_GRAVITY", "MassCompensation"]
 
 #: Gravity used by the compensation (m/s^2).
@@ -18,8 +20,11 @@ class MassCompensation(LeafSystem):
     centre of mass ``p_CBcm`` loads the sensor with ``f = m g R_CW z_W`` and
     ``tau = p_CBcm x f`` (what the flange must supply to hold it); both are subtracted.
     The remainder is the effect of what the body carries (plus the body's inertial forces
-    while accelerating, which are not compensated). NaN samples pass through. Stateless
-    (the private plant context is a scratch buffer for the kinematics).
+    while accelerating, which are not compensated). An unusable sample (NaN, inf, or beyond
+    ``wrench_bound`` / ``state_bound`` in either input) gives NaN ("no reading", as the
+    sensor's own dropout, which the low-pass downstream flags), never inf or a number from
+    a glitch.
+    Stateless (the private plant context is a scratch buffer for the kinematics).
 
     .. pydrake_system::
 
@@ -36,9 +41,12 @@ class MassCompensation(LeafSystem):
         sensor_frame: The sensor frame (e.g. the container's ``mount``).
         mass: Body mass (kg).
         p_com: Body centre of mass in the sensor frame (m).
+        wrench_bound: Largest possible magnitude of a wrench entry (N, N m).
+        state_bound: Largest possible magnitude of an arm state entry (rad, rad/s).
     """
 
-    def __init__(self, plant, arm, sensor_frame, mass: float, p_com):
+    def __init__(self, plant, arm, sensor_frame, mass: float, p_com,
+                 wrench_bound: float = 1e4, state_bound: float = 1e3):
         LeafSystem.__init__(self)
         if not mass > 0:
             raise ValueError(f"mass must be > 0, got {mass!r}")
@@ -51,6 +59,8 @@ class MassCompensation(LeafSystem):
         self._n = plant.num_positions(arm)
         self.DeclareVectorInputPort("wrench", 6)
         self.DeclareVectorInputPort("arm_state", 2 * plant.num_velocities(arm))
+        self._guards = (InputGuard("wrench", 6, wrench_bound),
+                        InputGuard("arm_state", 2 * plant.num_velocities(arm), state_bound))
         self.DeclareVectorOutputPort("compensated_wrench", 6, self._calc)
 
     def box_wrench(self, q_arm) -> np.ndarray:
@@ -60,9 +70,13 @@ class MassCompensation(LeafSystem):
         f = self._mass * STANDARD_GRAVITY * (R_WC.inverse() @ np.array([0.0, 0.0, 1.0]))
         return np.concatenate([np.cross(self._p, f), f])
 
+    def _usable(self, context) -> bool:
+        return all(g.ok(self.get_input_port(i).Eval(context))
+                   for i, g in enumerate(self._guards))
+
     def _calc(self, context, output: BasicVector):
         w = self.get_input_port(0).Eval(context)
-        if np.isnan(w).any():
+        if not self._usable(context):  # no reading: NaN, like the sensor's dropout
             output.SetFromVector(np.full(6, np.nan))
             return
         q = self.get_input_port(1).Eval(context)[:self._n]

@@ -9,6 +9,7 @@ from pydrake.systems.framework import LeafSystem
 
 from lfd_drake.learning.features.objects import object_distances, object_state
 from lfd_drake.learning.features.skeleton import N_FEATURES, UserFeatureExtractor, arm_angles
+from lfd_drake.systems.guards import InputGuard
 from lfd_drake.systems.sensors.skeleton_tracker import RATE_HZ
 
 __all__ = ["BaggageFeatures", "SkeletonFeatures"]
@@ -23,6 +24,10 @@ class SkeletonFeatures(LeafSystem):
     floor-plane distances of the bag to the user's and the partner's torso (NaN on a miss),
     the object features of the HOHMM baseline.
 
+    Bad samples: an entry that is inf or beyond ``position_bound`` (m) is treated as lost,
+    like the tracker's and the detector's NaN, so a glitch is never turned into features;
+    ``fault`` reads 1 while the last sample had an unusable entry (missing or impossible).
+
     .. pydrake_system::
 
         name: SkeletonFeatures
@@ -33,30 +38,35 @@ class SkeletonFeatures(LeafSystem):
         - user_features
         - object_state
         - object_distances
+        - fault
 
     Args:
         partner_torso_p_W: Torso centroid of the partner (the robot) in the world.
         rate_hz: Update rate (the tracker's).
         velocity_lag: See :class:`~lfd_drake.learning.pahmm.UserFeatureExtractor`.
         near_fraction: See :func:`~lfd_drake.learning.pahmm.object_state`.
+        position_bound: Largest possible magnitude of a position entry (m).
     """
 
     def __init__(self, partner_torso_p_W, rate_hz: float = RATE_HZ, velocity_lag: int = 3,
-                 near_fraction: float = 0.35):
+                 near_fraction: float = 0.35, position_bound: float = 100.0):
         super().__init__()
         self._partner = np.asarray(partner_torso_p_W, dtype=float)
         self._near = float(near_fraction)
         self._skel = self.DeclareVectorInputPort("skeleton", 21)
         self._obj = self.DeclareVectorInputPort("object_position", 3)
+        # A joint or object position beyond position_bound is a glitch: treated as lost.
+        self._skel_guard = InputGuard("skeleton", 21, position_bound)
+        self._obj_guard = InputGuard("object_position", 3, position_bound)
         self._state = self.DeclareAbstractState(AbstractValue.Make(
             {"extractor": UserFeatureExtractor(rate_hz, velocity_lag),
              "features": np.full(N_FEATURES, np.nan), "object_state": -1.0,
-             "distances": np.full(2, np.nan)}))
+             "distances": np.full(2, np.nan), "fault": 0.0}))
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / rate_hz, 0.0, self._update)
         tick = {self.abstract_state_ticket(self._state)}
         for name, key, n in (("user_features", "features", N_FEATURES),
                              ("object_state", "object_state", 1),
-                             ("object_distances", "distances", 2)):
+                             ("object_distances", "distances", 2), ("fault", "fault", 1)):
             self.DeclareVectorOutputPort(name, n, self._out(key), tick)
 
     def _out(self, key):
@@ -67,8 +77,9 @@ class SkeletonFeatures(LeafSystem):
 
     def _update(self, context, state):
         s = state.get_mutable_abstract_state(self._state).get_mutable_value()
-        skel = np.asarray(self._skel.Eval(context), dtype=float).reshape(7, 3)
-        p_obj = np.asarray(self._obj.Eval(context), dtype=float)
+        skel = self._skel_guard.read(self._skel, context).reshape(7, 3)
+        p_obj = self._obj_guard.read(self._obj, context)
+        s["fault"] = float(bool(np.isnan(skel).any() or np.isnan(p_obj).any()))
         s["features"] = s["extractor"].step(arm_angles(skel))
         torso = skel[0]
         if np.all(np.isfinite(torso)):
