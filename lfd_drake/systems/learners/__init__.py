@@ -5,7 +5,11 @@ learner reproduces the system's outputs exactly.
 """
 
 from lfd_drake.systems.learners.admittance import GMRAdmittanceController
+from lfd_drake.systems.learners.gp_observer import GPPerturbationObserver
 from lfd_drake.systems.learners.pahmm import PaHMMRecognizer
 from lfd_drake.systems.learners.wrench_policy import GMRaPolicy, GMRPolicy
 
-__all__ = ["GMRAdmittanceController", "GMRPolicy", "GMRaPolicy", "PaHMMRecognizer"]
+__all__ = [
+    "GMRAdmittanceController", "GMRPolicy", "GMRaPolicy", "GPPerturbationObserver",
+    "PaHMMRecognizer",
+]
