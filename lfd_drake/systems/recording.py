@@ -63,6 +63,17 @@ class Recording:
             raise RuntimeError("this Recording is closed")
         return self._meshcat
 
+    @property
+    def animation(self):
+        """The MeshcatAnimation being recorded (to animate extra shapes, e.g. a force arrow).
+
+        Raises:
+            RuntimeError: Before :meth:`add_to_builder` or after :meth:`close`.
+        """
+        if self._visualizer is None:
+            raise RuntimeError("this Recording has no visualizer yet (call add_to_builder)")
+        return self._visualizer.get_mutable_recording()
+
     def add_to_builder(self, builder, scene_graph, plant=None, contact: bool = False):
         """Connects an illustration-role visualiser (and a contact visualiser) to ``builder``.
 

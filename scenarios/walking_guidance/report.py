@@ -143,7 +143,7 @@ def draw_force(rec, log: dict, metres_per_newton: float = 0.02) -> None:
 
     path = "/guidance/force"
     rec.meshcat.SetObject(path, Cylinder(0.006, 1.0), Rgba(0.9, 0.1, 0.9, 1.0))
-    anim = rec._visualizer.get_mutable_recording()
+    anim = rec.animation
     for t, p, yaw, truth in zip(log["t"], log["torso"], log["yaw"], log["truth"], strict=True):
         c, s = np.cos(yaw), np.sin(yaw)
         hands = p + np.array([c * HANDS_IN_TORSO[0], s * HANDS_IN_TORSO[0], HANDS_IN_TORSO[2]])
