@@ -156,7 +156,7 @@ def build_diagram(config: Config, models: LiftModels | None, *, partner: Partner
                   seed: int, variant: str | None = None, teacher_lead: bool | None = None,
                   teacher_params: dict | None = None, dropouts=(), recording=None):
     """One lift: station, partner, and the learned controller (``variant`` ``gmr``,
-    ``guarded`` or ``hmm``) or the teacher (``teacher_lead``); ``(diagram, LiftHandles)``.
+    ``guarded``, ``hmm`` or ``ours``) or the teacher (``teacher_lead``); ``(diagram, LiftHandles)``.
     Each system draws from its own ``rng(seed, name)``: wrist_sensor, partner, teacher."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import Demultiplexer, LogVectorOutput
@@ -186,10 +186,11 @@ def build_diagram(config: Config, models: LiftModels | None, *, partner: Partner
             "true": LogVectorOutput(rig_state, builder, dt)}
     ctrl = teacher = None
     if variant is not None:
+        params = controller_params(config, models, guard=(variant == "guarded"))
         ctrl = builder.AddNamedSystem("gmr_admittance", GMRAdmittanceController(
-            models.lifting_gmr(config.gmr_mode),
-            controller_params(config, models, guard=(variant == "guarded")), x0=config.x0_m,
-            hmm=models.hmm if variant == "hmm" else None))
+            models.lifting_gmr(config.gmr_mode), params, x0=config.x0_m,
+            hmm=models.hmm if variant == "hmm" else None,
+            law=analysis.ours_law(config, models, params) if variant == "ours" else None))
         # The sensor's sample [x, xd, F] split by a (C++) demultiplexer into the
         # controller's three inputs, without three Python output callbacks per tick.
         demux = builder.AddNamedSystem("measurement_demux", Demultiplexer(3))
@@ -332,10 +333,11 @@ def trial_traces(config: Config, models: LiftModels, trial_id: int, seed: int,
 
 def run_trial(config: Config, models: LiftModels, trial_id: int, seed: int) -> dict:
     """One uninstructed lift by subject ``trial_id % n_subjects`` with the ``gmr``, the
-    ``guarded`` and, on switching trials, the ``hmm`` controller (same person and noise)."""
+    ``guarded``, ``ours`` and, on switching trials, the ``hmm`` controller (same person and
+    noise: common random numbers)."""
     subject, behaviour = trial_plan(config, trial_id)
     out = {"subject": subject, "behaviour": behaviour}
-    for v in ["gmr", "guarded"] + (["hmm"] if behaviour in SWITCHING else []):
+    for v in ["gmr", "guarded", "ours"] + (["hmm"] if behaviour in SWITCHING else []):
         tr, partner = trial_traces(config, models, trial_id, seed, v)
         out[v] = assess(config, models, tr, partner)
     out["partner"] = partner.to_dict()

@@ -7,8 +7,10 @@ from __future__ import annotations
 import numpy as np
 
 from lfd_drake.eval.motion import jerk_of, moving_average
+from lfd_drake.eval.stats import mcnemar_exact
 from lfd_drake.eval.timing import per_row_us
 from lfd_drake.learning.lifting import FOLLOWER, LEADER, AdmittanceLaw, AdmittanceParams, LiftModels
+from lfd_drake.learning.lifting.blend import UncertaintyAwareLaw, calibrate_trust
 from lfd_drake.partners.lift_partner import BEHAVIOURS, PartnerParams, sample_partner
 from lfd_drake.seeds import rng
 
@@ -177,6 +179,58 @@ def demo_statistics(config, demos: dict, gmr) -> dict:
     }
 
 
+def trust_calibration(config, models: LiftModels):
+    """The ``ours`` controller's :class:`~lfd_drake.learning.lifting.blend.TrustCalibration`
+    from the taught model: held-out threshold and CUSUM level, demonstrations, demonstrated
+    jerk, the guard's time constant (nothing from the evaluation partners)."""
+    return calibrate_trust(models.lifting_gmr(config.gmr_mode), models.demos,
+                           models.guard_threshold, models.guard_engage_nats,
+                           models.demo_stats["max_jerk"],
+                           recover_tau=config.admittance.guard_release_s,
+                           fall_tau=config.admittance.guard_tau,
+                           damping=config.admittance.guard_damping)
+
+
+def ours_law(config, models: LiftModels, params: AdmittanceParams) -> UncertaintyAwareLaw:
+    """The uncertainty-aware law (``variant="ours"``) on the paper's gains ``params``."""
+    return UncertaintyAwareLaw(models.lifting_gmr(config.gmr_mode), params,
+                               trust_calibration(config, models))
+
+
+def controller_row(rs: list, variant: str) -> dict:
+    """Success, follower share and switching figures of one controller over trials ``rs``."""
+    succ = [r for r in rs if r[variant]["success"]]
+    n_follow = sum(r[variant]["robot_role"] == "follower" for r in succ)
+    causes: dict[str, int] = {}
+    for r in rs:
+        c = r[variant]["failure_cause"]
+        if c:
+            causes[c] = causes.get(c, 0) + 1
+    switching = [r for r in rs if r["behaviour"] in SWITCHING]
+    return {"n_trials": len(rs), "n_success": len(succ),
+            "success_rate": len(succ) / len(rs) if rs else float("nan"),
+            "n_robot_follower_successes": n_follow,
+            "follower_share_of_successes": n_follow / len(succ) if succ else float("nan"),
+            "failures_by_cause": causes,
+            "n_switching_trials": len(switching),
+            "n_success_switching": sum(r[variant]["success"] for r in switching),
+            "switches_detected_in_successes": sum(r[variant]["switches"] > 0 for r in succ),
+            "by_behaviour": {b: sum(r[variant]["success"] for r in rs if r["behaviour"] == b)
+                             for b in BEHAVIOURS if any(r["behaviour"] == b for r in rs)}}
+
+
+def paired_test(rs: list, a: str, b: str) -> dict:
+    """Exact McNemar test of controllers ``a`` and ``b`` on the same trials (common random
+    numbers: the same partner draw and sensor noise for both)."""
+    only_a = sum(1 for r in rs if r[a]["success"] and not r[b]["success"])
+    only_b = sum(1 for r in rs if r[b]["success"] and not r[a]["success"])
+    diff = sum(r[a]["success"] for r in rs) - sum(r[b]["success"] for r in rs)
+    winner = a if diff > 0 else (b if diff < 0 else "tie")
+    return {"n_pairs": len(rs), f"{a}_only_success": only_a, f"{b}_only_success": only_b,
+            "mcnemar_p": mcnemar_exact(only_a, only_b), "winner": winner,
+            "success_difference": abs(diff)}
+
+
 def controller_step_us(models: LiftModels, config, params: AdmittanceParams,
                        n: int = 2000) -> float:
     """Mean wall time (µs) of one controller tick (:meth:`AdmittanceLaw.step`) on ``n``
@@ -274,6 +328,19 @@ def summarize(config, models: LiftModels, outcomes, step_us: float) -> dict:
             "success_gmm": sum(r["gmr"]["success"] for r in switch_trials),
             "success_hmm": sum(r["hmm"]["success"] for r in switch_trials),
         },
+        "controllers": {
+            "paper": controller_row(m, "gmr"),
+            "ours": {**controller_row(m, "ours"), "abrupt_stop": {
+                "n_trials": len(abrupt),
+                "peak_force_N": mean_of(abrupt, "ours", "after_brake_peak_force_N"),
+                "peak_jerk": mean_of(abrupt, "ours", "after_brake_peak_jerk"),
+                "peak_jerk_after_detection": mean_of(abrupt, "ours",
+                                                     "after_detection_peak_jerk"),
+                "pushes_up_s": mean_of(abrupt, "ours", "pushes_up_s")},
+                "trust": trust_calibration(config, models).to_dict(),
+                "n_trials_blended": sum(r["ours"]["guard_engaged"] for r in m)},
+            "paired": paired_test(m, "ours", "gmr"),
+        },
         "controller_step_us": step_us,
         "real_time_factor_mean": _rate([r["gmr"]["real_time_factor"] for r in m]),
         "model": {k: v for k, v in models.demo_stats.items() if k != "teaching_partners"},
@@ -289,5 +356,7 @@ def summarize(config, models: LiftModels, outcomes, step_us: float) -> dict:
                        "cause_guarded": o.metrics["guarded"]["failure_cause"],
                        "guard_engaged": o.metrics["guarded"]["guard_engaged"],
                        "guard_engage_events": o.metrics["guarded"]["guard_engage_events"],
-                       "final_x_guarded": o.metrics["guarded"]["final_x"]} for o in ok],
+                       "final_x_guarded": o.metrics["guarded"]["final_x"],
+                       "success_ours": o.metrics["ours"]["success"],
+                       "cause_ours": o.metrics["ours"]["failure_cause"]} for o in ok],
     }

@@ -158,6 +158,42 @@ def markdown(config, metrics: dict) -> str:
         f"| trials with a detected switch (of {h['n_switching_trials']}) | "
         f"{h['switches_detected_gmm']} | {h['switches_detected_hmm']} |",
         f"| successful lifts | {h['success_gmm']} | {h['success_hmm']} |", "",
+        *_controllers_md(m),
         f"Controller tick: {m['controller_step_us']:.1f} µs (period "
         f"{config.control_dt_s * 1e6:.0f} µs); closed-loop real-time factor "
         f"{m['real_time_factor_mean']:.1f}.", ""])
+
+
+def _controllers_md(m: dict) -> list[str]:
+    """The paper's eq. (4) beside the uncertainty-aware variant, same trials (paired)."""
+    c = m.get("controllers")
+    if not c:
+        return []
+    p, o, t = c["paper"], c["ours"], c["paired"]
+    f = lambda v: "n/a" if v != v else f"{v:.0%}"  # noqa: E731 - nan-safe percentage
+    causes = lambda r: ", ".join(f"{k}: {v}" for k, v in sorted(  # noqa: E731
+        r["failures_by_cause"].items())) or "none"
+    ab = m["abrupt_stop"]
+    winner = {"ours": "our controller", "gmr": "the paper's controller",
+              "tie": "neither controller (tie)"}[t["winner"]]
+    return [
+        "## The paper's controller beside ours (uncertainty-aware blend)", "",
+        "| | paper eq. (4) | ours |", "|---|---|---|",
+        f"| successful lifts | {p['n_success']}/{p['n_trials']} ({f(p['success_rate'])}) | "
+        f"{o['n_success']}/{o['n_trials']} ({f(o['success_rate'])}) |",
+        f"| robot follower among successes | {f(p['follower_share_of_successes'])} | "
+        f"{f(o['follower_share_of_successes'])} |",
+        f"| successes among switching trials (of {p['n_switching_trials']}) | "
+        f"{p['n_success_switching']} | {o['n_success_switching']} |",
+        f"| successes with a detected switch | {p['switches_detected_in_successes']} | "
+        f"{o['switches_detected_in_successes']} |",
+        f"| abrupt stop: peak force after the brake (N) | {ab['peak_force_N']:.1f} | "
+        f"{o['abrupt_stop']['peak_force_N']:.1f} |",
+        f"| abrupt stop: time pushing up against the brake (s) | {ab['pushes_up_s']:.2f} | "
+        f"{o['abrupt_stop']['pushes_up_s']:.2f} |",
+        f"| failures by cause | {causes(p)} | {causes(o)} |", "",
+        f"Paired over the same {t['n_pairs']} trials (same partner draw and noise): "
+        f"{winner} wins by {t['success_difference']} lifts; only ours succeeded "
+        f"in {t['ours_only_success']}, only the paper's in {t['gmr_only_success']} "
+        f"(exact McNemar p = {t['mcnemar_p']:.3g}). The blend weight fell below 1 in "
+        f"{o['n_trials_blended']} trials.", ""]

@@ -44,6 +44,19 @@ def test_quick_evaluation_metrics(quick_models, tmp_path):
     assert a["peak_force_N_guarded"] <= a["peak_force_N"] + 1e-9
     assert a["peak_jerk_guarded"] <= a["peak_jerk"] + 1e-9
     assert m["controller_step_us"] < 5000.0
+    # the paper's controller and ours on the same trials, with the paired test
+    c = m["controllers"]
+    for v in ("paper", "ours"):
+        assert {"success_rate", "n_success", "follower_share_of_successes"} <= set(c[v])
+        assert c[v]["n_trials"] == m["n_trials"]
+    assert c["paper"]["n_success"] == m["n_success"]
+    t = c["paired"]
+    assert t["n_pairs"] == m["n_trials"] and 0.0 <= t["mcnemar_p"] <= 1.0
+    assert (c["ours"]["n_success"] - c["paper"]["n_success"]
+            == t["ours_only_success"] - t["gmr_only_success"])
+    # no loss on the abrupt stop: ours pushes against the brake no harder than eq. (4)
+    assert c["ours"]["abrupt_stop"]["peak_force_N"] <= a["peak_force_N"] + 1e-9
+    assert "The paper's controller beside ours" in rep.markdown
     for fig in rep.figures:
         assert (tmp_path / fig).is_file()
 

@@ -309,3 +309,29 @@ def test_lift_station_wires_the_wrist_sensor():
     ctx = h.sensor.GetMyContextFromRoot(sim.get_context())
     x, xd, f = h.sensor.GetOutputPort("measurement").Eval(ctx)
     assert x == pytest.approx(0.8, abs=2e-3) and abs(f) < 0.5
+
+
+def test_controller_system_runs_the_uncertainty_aware_law_through_its_ports():
+    """``law=`` puts the uncertainty-aware law in the same system: far outside the data its
+    ``guard_alpha`` (the trust weight) falls, its law_state equals the law's own step."""
+    from lfd_drake.learning.lifting.blend import TrustCalibration, UncertaintyAwareLaw
+    from lfd_drake.systems.learners.admittance import GMRAdmittanceController
+
+    model = _toy_model()
+    params = AdmittanceParams(kp=4.0, kv=12.0, dt=0.005)
+    cal = TrustCalibration(loglik_in=-8.0, loglik_width=20.0, var_in=0.02, var_out=0.08,
+                           damping=60.0, max_jerk=10.0, recover_tau=0.5, fall_tau=0.1)
+    law = UncertaintyAwareLaw(model, params, cal)
+    sys_ = GMRAdmittanceController(model, params, x0=0.85, law=law)
+    assert sys_.law is law
+    ctx = sys_.CreateDefaultContext()
+    for name, v in (("position", 1.6), ("velocity", -0.3), ("wrist_force", 30.0)):
+        sys_.GetInputPort(name).FixValue(ctx, [v])
+    new = sys_.EvalUniquePeriodicDiscreteUpdate(ctx)
+    for i in range(new.num_groups()):
+        ctx.SetDiscreteState(i, new.get_vector(i).CopyToVector())
+    want = law.step(law.initial_state(), 1.6, -0.3, 30.0)
+    np.testing.assert_array_equal(sys_.GetOutputPort("law_state").Eval(ctx), want)
+    assert sys_.GetOutputPort("guard_alpha").Eval(ctx)[0] == pytest.approx(0.95)
+    with pytest.raises(TypeError):
+        GMRAdmittanceController(model, AdmittanceParams(dt=0.01), law=law)

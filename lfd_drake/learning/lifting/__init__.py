@@ -9,6 +9,9 @@
 * :mod:`~lfd_drake.learning.lifting.guard` -- the guard's calibration from held-out
   demonstrations (:func:`heldout_loglik`, :func:`guard_threshold`,
   :func:`cusum_engage_level`, :class:`GuardCalibration`);
+* :mod:`~lfd_drake.learning.lifting.blend` -- the uncertainty-aware variant of eq. (4)
+  (:class:`~lfd_drake.learning.lifting.blend.UncertaintyAwareLaw`: trust from the
+  log-likelihood and the GMR variance, blended towards a damped follower);
 * :mod:`~lfd_drake.learning.lifting.model` -- the taught model :class:`LiftModels`, its
   file, and :func:`admittance_params` (model + user parameters -> controller parameters).
 

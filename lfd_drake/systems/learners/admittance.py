@@ -75,15 +75,23 @@ class GMRAdmittanceController(LeafSystem):
         x_ref_window: Anti-windup bound on ``|x_ref - x|`` (m).
         position_bound, velocity_bound, force_bound: Largest possible magnitudes of the
             ``position`` (m), ``velocity`` (m/s) and ``wrist_force`` (N) samples.
+        law: Optional law object with the same state layout and ``step`` /
+            ``initial_state`` (e.g. :class:`~lfd_drake.learning.lifting.blend.
+            UncertaintyAwareLaw`) in place of ``AdmittanceLaw(model, params, hmm)``; its
+            ``params.dt`` must equal ``params.dt``.
     """
 
     def __init__(self, model: LiftingGMR, params: AdmittanceParams, x0: float = 0.8, hmm=None,
                  x_ref_window: float = 0.03, position_bound: float = 10.0,
-                 velocity_bound: float = 10.0, force_bound: float = 1e4):
+                 velocity_bound: float = 10.0, force_bound: float = 1e4, law=None):
         super().__init__()
         if not isinstance(model, LiftingGMR):
             raise TypeError(f"model must be a LiftingGMR, got {type(model).__name__}")
-        self.law = AdmittanceLaw(model, params, hmm=hmm)
+        if law is None:
+            law = AdmittanceLaw(model, params, hmm=hmm)
+        elif not isinstance(law, AdmittanceLaw) or law.params.dt != params.dt:
+            raise TypeError("law must be an AdmittanceLaw (or subclass) with params.dt")
+        self.law = law
         self._window = float(x_ref_window)
         self._dt = float(params.dt)
         self._in = [self.DeclareVectorInputPort(name, 1)
