@@ -146,6 +146,19 @@ class Link:
     rpy: tuple = (0.0, 0.0, 0.0)
     relative_to: str | None = None
     mu: tuple = DEFAULT_MU
+    #: Published mass properties ``(com xyz, (ixx, ixy, ixz, iyy, iyz, izz))`` in the link
+    #: frame; None: computed from ``shapes`` (:func:`mass_properties`).
+    inertial: tuple | None = None
+
+
+def link_mass_properties(link: Link) -> tuple[np.ndarray, np.ndarray]:
+    """Centre of mass and inertia about it of ``link``: its published ``inertial`` if given,
+    else computed from its shapes."""
+    if link.inertial is None:
+        return mass_properties(link.mass, link.shapes)
+    com, (ixx, ixy, ixz, iyy, iyz, izz) = link.inertial
+    inertia = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
+    return np.array(com, float), inertia
 
 
 @dataclass
@@ -197,7 +210,7 @@ def _sdf_geometry(s: Shape) -> str:
 
 
 def _sdf_link(link: Link, ind: str = "    ") -> list[str]:
-    com, inertia = mass_properties(link.mass, link.shapes)
+    com, inertia = link_mass_properties(link)
     rel = f' relative_to="{link.relative_to}"' if link.relative_to else ""
     out = [f'{ind}<link name="{link.name}">',
            f"{ind}  <pose{rel}>{vec(link.xyz)} {vec(link.rpy)}</pose>",
@@ -280,7 +293,7 @@ def _urdf_geometry(s: Shape) -> str:
 
 
 def _urdf_link(link: Link) -> list[str]:
-    com, inertia = mass_properties(link.mass, link.shapes)
+    com, inertia = link_mass_properties(link)
     out = [f'  <link name="{link.name}">',
            "    <inertial>",
            f'      <origin xyz="{vec(com)}" rpy="0 0 0"/>',
@@ -376,15 +389,20 @@ def segment_cylinder(radius: float, end: tuple, **kw) -> Shape:
 # Baxter
 # ----------------------------------------------------------------------------------------------
 
+# Published values: Rethink Robotics' baxter_common, release 1.2.0 (baxter_description:
+# urdf/baxter_base/baxter_base.urdf.xacro for the torso, head and arms; the electric gripper
+# of urdf/electric_gripper/ with its default extended narrow fingers and paddle tips, in
+# finger slot 2). Geometry stays primitive; kinematics, limits, masses and the published
+# inertias of s0..hand are the published numbers.
 BAXTER_ARM = [
     # joint, xyz, rpy, lower, upper, velocity, effort, child link, child mass, radius
-    ("s0", (0.055695, 0, 0.011038), (0, 0, 0), -1.70167993878, 1.70167993878, 2.0, 50.0,
+    ("s0", (0.055695, 0, 0.011038), (0, 0, 0), -1.70167993878, 1.70167993878, 1.5, 50.0,
      "upper_shoulder", 5.70044, 0.06),
-    ("s1", (0.069, 0, 0.27035), (-HALF_PI, 0, 0), -2.147, 1.047, 2.0, 50.0,
+    ("s1", (0.069, 0, 0.27035), (-HALF_PI, 0, 0), -2.147, 1.047, 1.5, 50.0,
      "lower_shoulder", 3.22698, 0.055),
-    ("e0", (0.102, 0, 0), (HALF_PI, 0, HALF_PI), -3.05417993878, 3.05417993878, 2.0, 50.0,
+    ("e0", (0.102, 0, 0), (HALF_PI, 0, HALF_PI), -3.05417993878, 3.05417993878, 1.5, 50.0,
      "upper_elbow", 4.31272, 0.05),
-    ("e1", (0.069, 0, 0.26242), (-HALF_PI, -HALF_PI, 0), -0.05, 2.618, 2.0, 50.0,
+    ("e1", (0.069, 0, 0.26242), (-HALF_PI, -HALF_PI, 0), -0.05, 2.618, 1.5, 50.0,
      "lower_elbow", 2.07206, 0.045),
     ("w0", (0.10359, 0, 0), (HALF_PI, 0, HALF_PI), -3.059, 3.059, 4.0, 15.0,
      "upper_forearm", 2.24665, 0.04),
@@ -393,29 +411,141 @@ BAXTER_ARM = [
     ("w2", (0.115975, 0, 0), (HALF_PI, 0, HALF_PI), -3.059, 3.059, 4.0, 15.0,
      "wrist", 0.35093, 0.035),
 ]
+#: Published centres of mass and inertia tensors (ixx, ixy, ixz, iyy, iyz, izz) of the arm
+#: links and the hand, in the link frames (which are the joint child frames).
+BAXTER_INERTIALS = {
+    "upper_shoulder": ((0.01783, 0.00086, 0.19127),
+                       (0.04709102262, 0.00012787556, 0.00614870039, 0.03766976455,
+                        0.00078086899, 0.03595988478)),
+    "lower_shoulder": ((0.06845, 0.00269, -0.00529),
+                       (0.01175209419, -0.00030096398, 0.00207675762, 0.0278859752,
+                        -0.00018821993, 0.02078749298)),
+    "upper_elbow": ((-0.00276, 0.00132, 0.18086),
+                    (0.02661733557, 0.00029270634, 0.00392189887, 0.02844355207,
+                     0.0010838933, 0.01248008322)),
+    "lower_elbow": ((0.02611, 0.00159, -0.01117),
+                    (0.00711582686, 0.00036036173, 0.0007459496, 0.01318227876,
+                     -0.00019663418, 0.00926852064)),
+    "upper_forearm": ((-0.00168, 0.0046, 0.13952),
+                      (0.01667742825, 0.00018403705, 0.00018657629, 0.01675457264,
+                       -0.00064732352, 0.0037463115)),
+    "lower_forearm": ((0.06041, 0.00697, 0.006),
+                      (0.00387607152, -0.00044384784, -0.00021115038, 0.00700537914,
+                       0.00015348067, 0.0055275524)),
+    "wrist": ((0.00198, 0.00125, 0.01855),
+              (0.00025289155, 0.00000575311, -0.00000159345, 0.0002688601, -0.00000519818,
+               0.0003074118)),
+    "hand": ((0.01093, 0.00042, -0.01532),
+             (0.00017588, 0.00000147073, 0.0000243633, 0.00021166377, 0.00000172689,
+              0.00023745397)),
+}
 BAXTER_HAND_OFFSET = 0.11355
-BAXTER_GRIPPER_FRAME_Z = 0.075  # along the hand z axis: centre of the finger pads
+BAXTER_HAND_MASS = 0.19125
 BAXTER_PEDESTAL_HEIGHT = 0.93
+BAXTER_TORSO_MASS = 35.336455
+BAXTER_PEDESTAL_MASS = 60.86397744
+BAXTER_HEAD_PAN_ORIGIN = (0.06, 0.0, 0.686)
+BAXTER_HEAD_PAN_LIMIT = 1.3963
+#: Published head (pan body) and screen masses.
+BAXTER_HEAD_MASS, BAXTER_SCREEN_MASS = 0.547767, 0.440171
+# Electric gripper (published): base 0.3 kg, its finger mount plane 0.045 m along the hand z
+# (gripper base 0.025 + 0.02), extended narrow fingers 0.1127 m long (0.02 kg) with paddle
+# tips (0.01 kg): endpoint {side}_gripper at hand + 0.1577 m, pad centre 0.015 m below it.
+BAXTER_GRIPPER_BASE_MASS = 0.3
+BAXTER_FINGER_MASS = 0.02 + 0.01  # finger + paddle tip
+BAXTER_FINGER_BASE_Z = 0.045
+BAXTER_FINGER_LENGTH = 0.1127
+BAXTER_GRIPPER_FRAME_Z = BAXTER_FINGER_BASE_Z + BAXTER_FINGER_LENGTH  # 0.1577, the endpoint
+BAXTER_PAD_FRAME_Z = BAXTER_GRIPPER_FRAME_Z - 0.015  # 0.1427, the pad centre
+#: Finger stroke (published prismatic joint limit) and the half opening at the pads when
+#: closed: opening = 2 (BAXTER_PAD_HALF_GAP + q), 16 .. 57.7 mm.
+BAXTER_FINGER_STROKE = 0.020833
+BAXTER_PAD_HALF_GAP = 0.008
+BAXTER_GRIPPER_EFFORT = 20.0
+BAXTER_GRIPPER_VELOCITY = 0.2  # ours: the published 5.0 m/s is a simulator placeholder
 
 
-def baxter_urdf() -> str:
+#: Head tilt joint of the ``baxter_head_tilt`` variant (not on the real Baxter): lower, upper
+#: (rad; positive pitches the screen down), velocity (rad/s), effort (N m).
+BAXTER_HEAD_TILT_LIMITS = (-0.35, 0.85, 2.0, 10.0)
+
+
+def _baxter_head(head_tilt: bool, dark) -> tuple[list[Link], list[UJoint]]:
+    """Head links and joints: pan only, or pan then tilt (``head_tilt``)."""
+    head_shapes = [Shape("box", (0.03, 0.26, 0.18), (0.1, 0, 0.0)),
+                   Shape("cylinder", (0.03, 0.06), (0.05, 0, 0), (0, HALF_PI, 0))]
+    lim = BAXTER_HEAD_PAN_LIMIT
+    if not head_tilt:
+        return ([Link("head", BAXTER_HEAD_MASS + BAXTER_SCREEN_MASS, head_shapes, dark)],
+                [UJoint("head_pan", "revolute", "base", "head", BAXTER_HEAD_PAN_ORIGIN,
+                        lower=-lim, upper=lim, velocity=2.0, effort=10.0,
+                        gains=(100.0, 5.0))])
+    lo, up, vel, eff = BAXTER_HEAD_TILT_LIMITS
+    links = [Link("head_pan_link", BAXTER_HEAD_MASS,
+                  [Shape("cylinder", (0.03, 0.04), (0, 0, -0.02))], dark),
+             Link("head", BAXTER_SCREEN_MASS, head_shapes, dark)]
+    joints = [UJoint("head_pan", "revolute", "base", "head_pan_link", BAXTER_HEAD_PAN_ORIGIN,
+                     lower=-lim, upper=lim, velocity=2.0, effort=10.0, gains=(100.0, 5.0)),
+              UJoint("head_tilt", "revolute", "head_pan_link", "head", (0, 0, 0),
+                     axis=(0, 1, 0), lower=lo, upper=up, velocity=vel, effort=eff,
+                     gains=(100.0, 5.0))]
+    return links, joints
+
+
+def _baxter_gripper(side: str, dark, grey) -> tuple[list[Link], list[UJoint], list[Frame]]:
+    """Hand, electric gripper base, two fingers (one actuated, one mimic) and grasp frames."""
+    hand = f"{side}_hand"
+    links = [Link(hand, BAXTER_HAND_MASS,
+                  [Shape("cylinder", (0.04, 0.0464), (0, 0, -0.0232))], grey,
+                  inertial=BAXTER_INERTIALS["hand"]),
+             # Gripper base: a cylinder along the hand y axis (the opening direction).
+             Link(f"{side}_gripper_base", BAXTER_GRIPPER_BASE_MASS,
+                  [Shape("cylinder", (0.029, 0.1), (0, 0, 0.025), (HALF_PI, 0, 0))], dark)]
+    joints = [UJoint(f"{side}_gripper_base_fixed", "fixed", hand, f"{side}_gripper_base",
+                     (0, 0, 0))]
+    # finger_a is driven by {side}_gripper (opening along +y of the hand), finger_b mirrors
+    # it via <mimic> (along -y). q = stroke from closed, in [0, 0.020833]; the pads' inner
+    # faces are BAXTER_PAD_HALF_GAP + q from the hand's z axis.
+    z_shaft = BAXTER_FINGER_BASE_Z + BAXTER_FINGER_LENGTH / 2
+    for finger, ay in (("a", 1.0), ("b", -1.0)):
+        fl = f"{side}_finger_{finger}"
+        shaft = Shape("box", (0.01, 0.0135, BAXTER_FINGER_LENGTH),
+                      (0, ay * (BAXTER_PAD_HALF_GAP + 0.001 + 0.00675), z_shaft))
+        pad = Shape("box", (0.042, 0.0065, 0.037),
+                    (0, ay * (BAXTER_PAD_HALF_GAP + 0.00325), BAXTER_PAD_FRAME_Z))
+        links.append(Link(fl, BAXTER_FINGER_MASS, [shaft, pad], dark))
+        joints.append(UJoint(
+            f"{side}_gripper" if finger == "a" else f"{side}_gripper_mimic", "prismatic",
+            f"{side}_gripper_base", fl, (0, 0, 0), axis=(0, ay, 0), lower=0.0,
+            upper=BAXTER_FINGER_STROKE, velocity=BAXTER_GRIPPER_VELOCITY,
+            effort=BAXTER_GRIPPER_EFFORT,
+            gains=(2000.0, 40.0) if finger == "a" else None,
+            mimic=None if finger == "a" else (f"{side}_gripper", 1.0, 0.0)))
+    frames = [Frame(f"{side}_gripper_frame", hand, (0, 0, BAXTER_GRIPPER_FRAME_Z)),
+              Frame(f"{side}_pad_frame", hand, (0, 0, BAXTER_PAD_FRAME_Z))]
+    return links, joints, frames
+
+
+def baxter_urdf(head_tilt: bool = False) -> str:
+    """URDF text of Baxter; with ``head_tilt`` the ``baxter_head_tilt`` variant.
+
+    The variant adds a revolute joint ``head_tilt`` (about the head's pitch axis y, positive
+    looks down) between the pan link ``head_pan_link`` and the camera-bearing ``head``.
+    """
     dark, red, grey = (0.2, 0.2, 0.2, 1.0), (0.75, 0.1, 0.1, 1.0), (0.55, 0.55, 0.6, 1.0)
     h = BAXTER_PEDESTAL_HEIGHT
     links = [
-        Link("base", 30.0, [Shape("box", (0.28, 0.32, 0.62), (-0.04, 0, 0.21))], red),
-        Link("pedestal", 60.0, [
+        Link("base", BAXTER_TORSO_MASS, [Shape("box", (0.28, 0.32, 0.62), (-0.04, 0, 0.21))],
+             red),
+        Link("pedestal", BAXTER_PEDESTAL_MASS, [
             Shape("cylinder", (0.09, h - 0.15), (-0.04, 0, -h / 2 - 0.025)),
             Shape("box", (0.7, 0.7, 0.05), (-0.04, 0, -h + 0.025)),
             Shape("box", (0.3, 0.3, 0.05), (-0.04, 0, -0.075))], dark),
-        Link("head", 1.0, [Shape("box", (0.03, 0.26, 0.18), (0.1, 0, 0.0)),
-                           Shape("cylinder", (0.03, 0.06), (0.05, 0, 0), (0, HALF_PI, 0))],
-             dark),
     ]
-    joints = [
-        UJoint("pedestal_fixed", "fixed", "base", "pedestal", (0, 0, 0)),
-        UJoint("head_pan", "revolute", "base", "head", (0.06, 0, 0.686), lower=-1.5, upper=1.5,
-               velocity=2.0, effort=10.0, gains=(100.0, 5.0)),
-    ]
+    joints = [UJoint("pedestal_fixed", "fixed", "base", "pedestal", (0, 0, 0))]
+    head_links, head_joints = _baxter_head(head_tilt, dark)
+    links += head_links
+    joints += head_joints
     frames = []
     for side, sy in (("right", -1.0), ("left", 1.0)):
         mount = f"{side}_arm_mount"
@@ -436,39 +566,40 @@ def baxter_urdf() -> str:
                 shapes.append(Shape("sphere", (rad,), tuple(e)))
             p, d = (3000.0, 60.0) if eff > 20 else (800.0, 12.0)
             color = red if k % 2 == 0 else dark
-            links.append(Link(f"{side}_{child}", mass, shapes, color))
+            links.append(Link(f"{side}_{child}", mass, shapes, color,
+                              inertial=BAXTER_INERTIALS[child]))
             joints.append(UJoint(f"{side}_{jn}", "revolute", parent, f"{side}_{child}", xyz, rpy,
                                  lower=lo, upper=up, velocity=vel, effort=eff, gains=(p, d)))
             parent = f"{side}_{child}"
-        hand = f"{side}_hand"
-        links.append(Link(hand, 0.19, [Shape("box", (0.04, 0.12, 0.02), (0, 0, 0.01))], grey))
-        joints.append(UJoint(f"{side}_hand_fixed", "fixed", parent, hand,
+        joints.append(UJoint(f"{side}_hand_fixed", "fixed", parent, f"{side}_hand",
                              (0, 0, BAXTER_HAND_OFFSET)))
-        # Parallel gripper: finger_a driven by {side}_gripper (opening along +y of the hand),
-        # finger_b mirrors it via <mimic> (opening along -y). q = half opening, in [0, 0.04].
-        for finger, ay in (("a", 1.0), ("b", -1.0)):
-            fl = f"{side}_finger_{finger}"
-            links.append(Link(fl, 0.02, [Shape("box", (0.02, 0.01, 0.10),
-                                                (0, ay * 0.005, 0.07))], dark))
-            joints.append(UJoint(
-                f"{side}_gripper" if finger == "a" else f"{side}_gripper_mimic", "prismatic",
-                hand, fl, (0, 0, 0), axis=(0, ay, 0), lower=0.0, upper=0.04, velocity=0.2,
-                effort=40.0,
-                gains=(2000.0, 40.0) if finger == "a" else None,
-                mimic=None if finger == "a" else (f"{side}_gripper", 1.0, 0.0)))
-        frames.append(Frame(f"{side}_gripper_frame", hand, (0, 0, BAXTER_GRIPPER_FRAME_Z)))
+        g_links, g_joints, g_frames = _baxter_gripper(side, dark, grey)
+        links += g_links
+        joints += g_joints
+        frames += g_frames
     comment = """
-Baxter (Rethink Robotics) built from primitive shapes, with the published arm kinematics
-(joint origins, axes, limits, velocity and effort limits of the s0..w2 joints).
-Link geometry is approximate (cylinders along each link); inertias are computed from the
-link masses and shapes. The 'base' link is the torso; the 'pedestal' link (welded to it) puts
-the torso base frame 0.93 m above the floor. The loader welds 'base' to the world.
-Gripper: one actuated prismatic joint {side}_gripper (half opening, 0..0.04 m) drives
-{side}_finger_a; {side}_finger_b follows through a URDF <mimic> joint {side}_gripper_mimic
-(needs the SAP discrete solver). {side}_gripper_frame is the grasp centre between the finger
-pads, 0.075 m along the hand z axis. All self-collisions are filtered.
-""" + f"Generated by {GENERATED_BY}.\n"
-    return urdf_text("baxter", links, joints, frames, comment)
+Baxter (Rethink Robotics) built from primitive shapes, with the published description
+(baxter_common 1.2.0, default electric gripper with extended narrow fingers and paddle
+tips): joint origins, axes, position/velocity/effort limits of s0..w2, head pan limits,
+link masses, and the published centres of mass and inertia tensors of s0..hand. Link
+geometry is approximate (cylinders along each link); the other inertias (torso, pedestal,
+head, gripper base, fingers) are computed from the masses and shapes. The 'base' link is
+the torso; the 'pedestal' link (welded to it) puts the torso base frame 0.93 m above the
+floor. The loader welds 'base' to the world.
+Gripper: {side}_gripper_base (0.3 kg) on the hand; one actuated prismatic joint
+{side}_gripper (finger stroke from closed, 0..0.020833 m, 20 N) drives {side}_finger_a;
+{side}_finger_b follows through a URDF <mimic> joint {side}_gripper_mimic (needs the SAP
+discrete solver). Opening between the pads 16..57.7 mm. {side}_gripper_frame is the
+published endpoint (hand + 0.1577 m along z), {side}_pad_frame the pad centre (hand +
+0.1427 m). All self-collisions are filtered.
+"""
+    if head_tilt:
+        comment += """Variant with a pan-tilt head (an addition: the real Baxter has no tilt joint):
+head_tilt (about y of head_pan_link, positive looks down, -0.35..0.85 rad) carries 'head'.
+"""
+    comment += f"Generated by {GENERATED_BY}.\n"
+    return urdf_text("baxter_head_tilt" if head_tilt else "baxter", links, joints, frames,
+                     comment)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -852,6 +983,7 @@ def all_files() -> dict[str, str]:
     """Relative path under ``models/`` -> file text, for every committed model file."""
     return {
         "baxter/baxter.urdf": baxter_urdf(),
+        "baxter_head_tilt/baxter_head_tilt.urdf": baxter_urdf(head_tilt=True),
         "human/human.sdf": human_sdf(1.75),
         "arm6/arm6.sdf": arm6_sdf(),
         "lift_rig/lift_rig.sdf": lift_rig_sdf(),
@@ -863,6 +995,12 @@ def all_files() -> dict[str, str]:
         "block_green/block_green.sdf": block_sdf("green", (0.1, 0.7, 0.2, 1.0)),
         "obstacle/obstacle.sdf": obstacle_sdf(),
         "table/table.sdf": table_sdf(),
+        "nao_like/nao_like.sdf": __import__(f"{__package__}.gen_nao_like", fromlist=["_"]).nao_like_sdf(),  # noqa: E501
+        "handover_bag/handover_bag.sdf": __import__(f"{__package__}.gen_handover", fromlist=["_"]).handover_bag_sdf(),  # noqa: E501
+        "stick/stick.sdf": __import__(f"{__package__}.gen_tutoring", fromlist=["_"]).stick_sdf(),  # noqa: E501
+        "tutoring_table/tutoring_table.sdf": __import__(f"{__package__}.gen_tutoring", fromlist=["_"]).tutoring_table_sdf(),  # noqa: E501
+        "tutoring_block_red/tutoring_block_red.sdf": __import__(f"{__package__}.gen_tutoring", fromlist=["_"]).tutoring_block_sdf("red", (0.85, 0.1, 0.1, 1.0)),  # noqa: E501
+        "tutoring_block_green/tutoring_block_green.sdf": __import__(f"{__package__}.gen_tutoring", fromlist=["_"]).tutoring_block_sdf("green", (0.1, 0.7, 0.2, 1.0)),  # noqa: E501
     }
 
 

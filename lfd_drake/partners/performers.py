@@ -5,6 +5,11 @@ choreography of the task as minimum-jerk joint trajectories between key poses
 (:class:`KeyPoseTrajectory`), with per-performer speed, amplitude and jitter
 (:class:`Performer`); the partner (a human teacher or Baxter) responds to the user.
 
+Baxter's moves respect the robot's joint velocity limits: every Baxter segment lasts at least
+:func:`min_move_time` for the limits of the model (:data:`BAXTER_VELOCITY_LIMITS`, read from
+the model generator) at :data:`BAXTER_SPEED_MARGIN` of them, so a scripted duration shorter
+than that is stretched (time scaling; the poses are kept).
+
 Nothing here imports pydrake.
 """
 
@@ -14,10 +19,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lfd_drake.models.generate import BAXTER_ARM
 from lfd_drake.partners.trajectories import min_jerk_scaling
 
-__all__ = ["ARM_REST", "BAXTER_MIRROR", "BAXTER_REST", "KeyPoseTrajectory", "Performer",
-           "TaskScript", "demonstration_script", "participant_script"]
+__all__ = ["ARM_REST", "BAXTER_MIRROR", "BAXTER_REST", "BAXTER_SCAN_SWEEP",
+           "BAXTER_SPEED_MARGIN", "BAXTER_VELOCITY_LIMITS", "BAXTER_WAVE_HALF_CYCLE_S",
+           "KeyPoseTrajectory", "MIN_JERK_PEAK", "Performer", "TaskScript",
+           "demonstration_script", "min_move_time", "participant_script"]
+
+#: Peak of the minimum-jerk velocity profile: ``max |xd| = 15/8 |x1 - x0| / T``.
+MIN_JERK_PEAK = 15.0 / 8.0
 
 
 class KeyPoseTrajectory:
@@ -47,13 +58,32 @@ class KeyPoseTrajectory:
         s = 1.0 if t1 <= t0 else float(min_jerk_scaling((t - t0) / (t1 - t0))[0])
         return self.poses[i - 1] + s * (self.poses[i] - self.poses[i - 1])
 
+    def velocity(self, t: float) -> np.ndarray:
+        """Time derivative of :meth:`value` (zero at the knots and outside them)."""
+        i = int(np.searchsorted(self.times, t, side="right"))
+        if i == 0 or i >= len(self.times) or self.times[i] <= self.times[i - 1]:
+            return np.zeros(self.poses.shape[1])
+        t0, t1 = self.times[i - 1], self.times[i]
+        ds = float(min_jerk_scaling((t - t0) / (t1 - t0))[1])
+        return ds / (t1 - t0) * (self.poses[i] - self.poses[i - 1])
+
+
+def min_move_time(q0, q1, v_max, margin: float = 1.0) -> float:
+    """Shortest duration of a minimum-jerk move ``q0 -> q1`` whose peak joint speeds stay
+    within ``margin * v_max`` (per joint)."""
+    dq = np.abs(np.asarray(q1, dtype=float) - np.asarray(q0, dtype=float))
+    return float(np.max(MIN_JERK_PEAK * dq / (margin * np.asarray(v_max, dtype=float))))
+
 
 class _Timeline:
-    """Builds a KeyPoseTrajectory by appending (move-to, hold) steps."""
+    """Builds a KeyPoseTrajectory by appending (move-to, hold) steps; with ``v_max`` (per
+    joint) every move lasts at least :func:`min_move_time` at ``margin`` of it."""
 
-    def __init__(self, pose):
+    def __init__(self, pose, v_max=None, margin: float = 1.0):
         self.t = [0.0]
         self.q = [np.asarray(pose, dtype=float)]
+        self.v_max = None if v_max is None else np.asarray(v_max, dtype=float)
+        self.margin = margin
 
     @property
     def now(self) -> float:
@@ -64,8 +94,11 @@ class _Timeline:
         return self.q[-1]
 
     def move(self, pose, duration: float):
+        pose = np.asarray(pose, dtype=float)
+        if self.v_max is not None:
+            duration = max(duration, min_move_time(self.pose, pose, self.v_max, self.margin))
         self.t.append(self.t[-1] + max(duration, 1e-3))
-        self.q.append(np.asarray(pose, dtype=float))
+        self.q.append(pose)
 
     def hold_until(self, t: float):
         if t > self.now:
@@ -86,15 +119,26 @@ ARM_SCAN_HOLD = np.array([0.85, 0.10, 0.30, 1.30, 0.0, 0.0])
 ARM_SCAN_A = np.array([0.80, 0.25, 0.55, 1.40, 0.0, 0.0])
 ARM_SCAN_B = np.array([0.80, 0.00, -0.10, 1.20, 0.0, 0.0])
 # Baxter right arm (s0, s1, e0, e1, w0, w1, w2); the left arm mirrors s0, e0, w0, w2.
-# Gripper positions (Baxter at the origin facing +x): rest/hold (0.12, -0.29, 0.95), reach
-# (0.62, -0.05, 1.00), scan (0.35, -0.25, 1.19).
-BAXTER_REST = np.array([0.272, -0.35, 0.0, 2.083, 0.0, 1.16, 0.0])
-BAXTER_REACH = np.array([1.14, -0.836, 0.0, 1.558, 0.0, 0.992, 0.0])
-BAXTER_SCAN = np.array([0.808, -1.103, 0.0, 1.901, 0.0, 1.80, 0.0])
-BAXTER_WAVE_A = np.array([0.3, -1.0, 0.0, 1.2, 0.0, -0.6, 0.0])
-BAXTER_WAVE_B = np.array([0.3, -1.0, 0.0, 1.9, 0.0, -0.6, 0.0])
+# Grasp frame (right_gripper_frame, the published endpoint hand + 0.1577 m) positions with
+# Baxter's torso base at (0, 0, 0.93) facing +x: rest/hold (0.12, -0.29, 0.95), reach
+# (0.62, -0.05, 1.00), scan (0.35, -0.25, 1.19) -- solved by inverse kinematics for these
+# points with the hand's orientation kept within 2 degrees of the earlier poses.
+BAXTER_REST = np.array([0.272, -0.449, 0.0, 1.952, 0.0, 1.365, 0.0])
+BAXTER_REACH = np.array([1.14, -0.965, 0.0, 1.528, 0.0, 1.135, 0.0])
+BAXTER_SCAN = np.array([0.808, -1.068, 0.0, 1.646, 0.0, 1.986, 0.0])
+#: Baxter's wave (left arm raised, mirrored): elbow and wrist swing together.
+BAXTER_WAVE_A = np.array([0.3, -1.0, 0.0, 1.35, 0.0, -0.3, 0.0])
+BAXTER_WAVE_B = np.array([0.3, -1.0, 0.0, 1.75, 0.0, -0.9, 0.0])
 #: Sign flips from a right-arm pose to the mirrored left-arm pose.
 BAXTER_MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+#: Velocity limits (rad/s) of the 14 Baxter arm joints of a partner trajectory (right arm
+#: s0..w2, then left arm), from the model generator (the published 1.5 / 4.0 rad/s).
+BAXTER_VELOCITY_LIMITS = np.tile([row[5] for row in BAXTER_ARM], 2)
+#: Fraction of the velocity limits Baxter's scripted moves use at most.
+BAXTER_SPEED_MARGIN = 0.9
+#: Baxter's scan sweep (s0 +- this, rad) and wave half-cycle (s, at partner speed 1).
+BAXTER_SCAN_SWEEP = 0.25
+BAXTER_WAVE_HALF_CYCLE_S = 0.6
 
 
 @dataclass
@@ -173,7 +217,9 @@ def _script(user_perf: Performer, partner_perf: Performer, partner_kind: str, rn
     u_rest = u_rest + rng.normal(0, 0.03, 12) * (u_rest != 0)
     p_rest = np.concatenate([p_rest_arm, p_rest_arm if human_partner
                              else p_rest_arm * BAXTER_MIRROR])
-    u, p = _Timeline(u_rest), _Timeline(p_rest)
+    u = _Timeline(u_rest)
+    p = (_Timeline(p_rest) if human_partner
+         else _Timeline(p_rest, BAXTER_VELOCITY_LIMITS, BAXTER_SPEED_MARGIN))
     holder = [(0.0, "user")]
     behaviours = []
 
@@ -238,7 +284,7 @@ def _script(user_perf: Performer, partner_perf: Performer, partner_kind: str, rn
         p.move(scan, 1.0 / sp)
         for i in range(3):
             q = scan.copy()
-            q[0] += 0.25 if i % 2 == 0 else -0.25
+            q[0] += BAXTER_SCAN_SWEEP if i % 2 == 0 else -BAXTER_SCAN_SWEEP
             p.move(q, 0.5 / sp)
     p.move(p_rest, 1.0 / sp)
     behaviours.append(("scan", t0, p.now))
@@ -261,9 +307,10 @@ def _script(user_perf: Performer, partner_perf: Performer, partner_kind: str, rn
     else:
         pa, pb = p_rest.copy(), p_rest.copy()
         pa[7:], pb[7:] = BAXTER_WAVE_A * BAXTER_MIRROR, BAXTER_WAVE_B * BAXTER_MIRROR
+    half = 0.4 if human_partner else BAXTER_WAVE_HALF_CYCLE_S
     p.move(pa, 0.8 / sp)
     for i in range(partner_perf.wave_cycles * 2):
-        p.move(pb if i % 2 == 0 else pa, 0.4 / sp)
+        p.move(pb if i % 2 == 0 else pa, half / sp)
     p.move(p_rest, 0.8 / sp)
     behaviours.append(("wave", t0, u.now))
     end = max(u.now, p.now) + rest_s

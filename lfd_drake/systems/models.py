@@ -11,11 +11,17 @@ Models (see :data:`MODEL_URLS`):
 
 * ``baxter`` -- Baxter torso (``base`` link, welded by the loader; a pedestal link puts it
   0.93 m above the floor), ``head_pan`` joint and two 7-DOF arms (``right_s0`` ..
-  ``right_w2``, ``left_s0`` .. ``left_w2``) with the published kinematics and limits. Each
-  hand has a parallel gripper: the actuated prismatic joint ``{side}_gripper`` (half opening,
-  0 .. 0.04 m) moves ``{side}_finger_a``; ``{side}_finger_b`` follows it through a URDF
-  ``<mimic>`` joint ``{side}_gripper_mimic`` (a coupler constraint, only honoured by the SAP
-  discrete solver). Frames ``{side}_gripper_frame`` (grasp centre between the finger pads).
+  ``right_w2``, ``left_s0`` .. ``left_w2``) with the published kinematics, limits, masses and
+  inertias (baxter_common 1.2.0). Each hand carries the electric gripper (0.55 kg beyond the
+  wrist): the actuated prismatic joint ``{side}_gripper`` (finger stroke from closed,
+  0 .. 0.020833 m, i.e. 16 .. 57.7 mm between the pads, 20 N) moves ``{side}_finger_a``;
+  ``{side}_finger_b`` follows it through a URDF ``<mimic>`` joint ``{side}_gripper_mimic``
+  (a coupler constraint, only honoured by the SAP discrete solver). Frames
+  ``{side}_gripper_frame`` (the published endpoint, hand + 0.1577 m: the grasp frame) and
+  ``{side}_pad_frame`` (the finger pads' centre, hand + 0.1427 m).
+* ``baxter_head_tilt`` -- the same robot with a pan-tilt head (our addition: the real Baxter
+  has no tilt joint): revolute ``head_tilt`` (about the head's pitch axis, positive looks
+  down, -0.35 .. 0.85 rad) between ``head_pan_link`` and the camera-bearing ``head`` link.
 * ``human`` -- upper-body human (see :func:`~lfd_drake.models.generate.human_sdf`), default
   file for H = 1.75 m.
 * ``arm6`` -- UR5-like 6-DOF arm, joints ``shoulder_pan, shoulder_lift, elbow, wrist_1,
@@ -35,8 +41,9 @@ the actuation input port must then be connected or fixed (e.g. to zeros). PD tor
 clipped at the joints' effort limits. Self-collisions within each model are filtered.
 
 Caveat: Baxter's published effort limits (50 Nm for s0..e1) are below the gravity torque of
-a fully stretched horizontal arm (about 53 Nm on s1 at all-zero angles), so the PD
-controllers alone cannot hold that pose; bent postures are held (within ~0.02 rad).
+a fully stretched horizontal arm (about 56 Nm on s1 at all-zero angles), so the PD
+controllers alone cannot hold that pose; bent postures are held (within ~0.03 rad), and
+reaching postures need gravity compensation on the actuation input.
 """
 
 from __future__ import annotations
@@ -62,6 +69,7 @@ _PKG = f"package://{MODELS_PACKAGE}"
 #: Model name -> ``package://`` URL of its file (human: the default 1.75 m body).
 MODEL_URLS: dict[str, str] = {
     "baxter": f"{_PKG}/baxter/baxter.urdf",
+    "baxter_head_tilt": f"{_PKG}/baxter_head_tilt/baxter_head_tilt.urdf",
     "human": f"{_PKG}/human/human.sdf",
     "arm6": f"{_PKG}/arm6/arm6.sdf",
     "lift_rig": f"{_PKG}/lift_rig/lift_rig.sdf",
@@ -73,16 +81,24 @@ MODEL_URLS: dict[str, str] = {
     "block_green": f"{_PKG}/block_green/block_green.sdf",
     "obstacle": f"{_PKG}/obstacle/obstacle.sdf",
     "table": f"{_PKG}/table/table.sdf",
+    "stick": f"{_PKG}/stick/stick.sdf",
+    "tutoring_block_red": f"{_PKG}/tutoring_block_red/tutoring_block_red.sdf",
+    "tutoring_block_green": f"{_PKG}/tutoring_block_green/tutoring_block_green.sdf",
+    "tutoring_table": f"{_PKG}/tutoring_table/tutoring_table.sdf",
+    "nao_like": f"{_PKG}/nao_like/nao_like.sdf",
 }
 
 #: Models whose base body :func:`add_model` welds (to the world by default).
-FIXED_BASE: frozenset[str] = frozenset({"baxter", "arm6", "lift_rig", "table", "obstacle"})
+FIXED_BASE: frozenset[str] = frozenset({"baxter", "baxter_head_tilt", "arm6", "lift_rig",
+                                        "table", "obstacle", "tutoring_table"})
 
 #: Velocity dimension ``plant.num_velocities(instance)`` of each model as loaded by
 #: :func:`add_model` (fixed-base models welded, objects free). Baxter: head 1 + 2 x (7 arm +
-#: gripper + mimic finger); human: 3 planar base + 2 x 6 arm joints.
+#: gripper + mimic finger), one more for the tilt variant; human: 3 planar base + 2 x 6 arm
+#: joints.
 EXPECTED_DOFS: dict[str, int] = {
     "baxter": 19,
+    "baxter_head_tilt": 20,
     "human": 15,
     "arm6": 6,
     "lift_rig": 1,
@@ -94,11 +110,17 @@ EXPECTED_DOFS: dict[str, int] = {
     "block_green": 6,
     "obstacle": 0,
     "table": 0,
+    "stick": 6,
+    "tutoring_block_red": 6,
+    "tutoring_block_green": 6,
+    "tutoring_table": 0,
+    "nao_like": 24,
 }
 
 # Link that add_model welds / poses, per model.
 _BASE_BODY: dict[str, str] = {
     "baxter": "base",
+    "baxter_head_tilt": "base",
     "human": "pelvis",
     "arm6": "base_link",
     "lift_rig": "base",
@@ -110,6 +132,11 @@ _BASE_BODY: dict[str, str] = {
     "block_green": "block_green",
     "obstacle": "obstacle",
     "table": "table",
+    "stick": "stick",
+    "tutoring_block_red": "tutoring_block_red",
+    "tutoring_block_green": "tutoring_block_green",
+    "tutoring_table": "tutoring_table",
+    "nao_like": "torso",
 }
 
 #: Default joint positions set by add_model where 0 would be outside the joint limits.

@@ -69,7 +69,8 @@ def test_run_episode_quick_metrics(tmp_path):
     models = tour.teach(config, 0, progress=False)
     metrics = tour.run_episode(config, models, seed=0, out_dir=tmp_path, record=False)
     assert metrics["n_model_instances"] == 13 and metrics["n_actuators"] == 54
-    assert metrics["n_positions"] == 84 and metrics["n_bodies"] == 76
+    # 78 bodies: Baxter's electric gripper base is a link of its own on each hand.
+    assert metrics["n_positions"] == 84 and metrics["n_bodies"] == 78
     assert list(metrics["final_posture_error"]) == ARTICULATED
     assert max(metrics["max_posture_error"].values()) < 0.05
     assert metrics["ball_in_container"] is True

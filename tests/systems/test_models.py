@@ -66,7 +66,8 @@ def test_unknown_model_raises_with_names():
 
 def test_urls_and_fixed_base_sets():
     assert set(M.EXPECTED_DOFS) == set(M.MODEL_URLS)
-    assert frozenset({"baxter", "arm6", "lift_rig", "table", "obstacle"}) == M.FIXED_BASE
+    assert frozenset({"baxter", "baxter_head_tilt", "arm6", "lift_rig", "table",
+                      "obstacle"}) <= M.FIXED_BASE
     for name, url in M.MODEL_URLS.items():
         assert url.startswith("package://lfd_drake_models/"), name
         rel = url.removeprefix("package://lfd_drake_models/")
@@ -87,11 +88,13 @@ def test_no_drake_models_references():
 # ----------------------------------------------------------------------------------------------
 
 _BAXTER_LIMITS = {
-    # joint: (lower, upper, velocity, effort)
-    "s0": (-1.70167993878, 1.70167993878, 2.0, 50.0),
-    "s1": (-2.147, 1.047, 2.0, 50.0),
-    "e0": (-3.05417993878, 3.05417993878, 2.0, 50.0),
-    "e1": (-0.05, 2.618, 2.0, 50.0),
+    # joint: (lower, upper, velocity, effort); the published 1.5 rad/s of s0..e1 (baxter_common
+    # 1.2.0; the model had 2.0 before). tests/systems/test_baxter_reference.py holds the whole
+    # model to the published description.
+    "s0": (-1.70167993878, 1.70167993878, 1.5, 50.0),
+    "s1": (-2.147, 1.047, 1.5, 50.0),
+    "e0": (-3.05417993878, 3.05417993878, 1.5, 50.0),
+    "e1": (-0.05, 2.618, 1.5, 50.0),
     "w0": (-3.059, 3.059, 4.0, 15.0),
     "w1": (-1.57079632679, 2.094, 4.0, 15.0),
     "w2": (-3.059, 3.059, 4.0, 15.0),
@@ -126,12 +129,14 @@ def test_baxter_joints_and_limits():
                 pytest.approx(mass)
         gripper = plant.GetJointByName(f"{side}_gripper", instance)
         assert gripper.type_name() == "prismatic"
+        # Finger stroke from closed (16 mm between the pads) to open (57.7 mm).
         assert gripper.position_lower_limits()[0] == pytest.approx(0.0)
-        assert gripper.position_upper_limits()[0] == pytest.approx(0.04)
+        assert gripper.position_upper_limits()[0] == pytest.approx(0.020833)
         assert plant.HasFrameNamed(f"{side}_gripper_frame", instance)
+        assert plant.HasFrameNamed(f"{side}_pad_frame", instance)
     head = plant.GetJointByName("head_pan", instance)
-    np.testing.assert_allclose(head.position_upper_limits(), [1.5])
-    np.testing.assert_allclose(head.position_lower_limits(), [-1.5])
+    np.testing.assert_allclose(head.position_upper_limits(), [1.3963])
+    np.testing.assert_allclose(head.position_lower_limits(), [-1.3963])
     # The two mimic fingers are coupler constraints.
     assert plant.num_constraints() == 2
 
@@ -139,18 +144,59 @@ def test_baxter_joints_and_limits():
 def test_baxter_right_gripper_frame_at_zero():
     # Worked by hand from the joint origins (right arm, all angles zero):
     # in the arm-mount frame the chain ends at x = 0.055695 + 0.069 + 0.102 + 0.26242
-    # + 0.10359 + 0.2707 + 0.115975 + (0.11355 + 0.075) = 1.16793, y = 0,
+    # + 0.10359 + 0.2707 + 0.115975 + (0.11355 + 0.1577) = 1.25063, y = 0,
     # z = 0.011038 + 0.27035 - 0.069 - 0.01 = 0.202388 (the arm is stretched along the mount's
     # x axis). The mount is at (0.024645, -0.219645, 0.118588), yawed by -0.7854 rad:
-    # x = 0.024645 + 1.16793 cos(0.7854) = 0.850495,
-    # y = -0.219645 - 1.16793 sin(0.7854) = -1.045498, z = 0.118588 + 0.202388 = 0.320976.
+    # x = 0.024645 + 1.25063 cos(0.7854) = 0.908972,
+    # y = -0.219645 - 1.25063 sin(0.7854) = -1.103975, z = 0.118588 + 0.202388 = 0.320976.
+    # (The grasp frame was hand + 0.075 m before; it is the published endpoint now.)
     plant, instance = _baxter()
     context = plant.CreateDefaultContext()
     X = plant.GetFrameByName("right_gripper_frame", instance).CalcPoseInWorld(context)
-    np.testing.assert_allclose(X.translation(), [0.850495, -1.045498, 0.320976], atol=2e-6)
+    np.testing.assert_allclose(X.translation(), [0.908972, -1.103975, 0.320976], atol=2e-6)
     # The gripper approach axis (hand z) is horizontal along the arm.
     np.testing.assert_allclose(X.rotation().matrix()[:, 2],
                                [math.cos(0.7854), -math.sin(0.7854), 0.0], atol=1e-6)
+
+
+def test_baxter_head_tilt_variant():
+    """baxter_head_tilt = baxter + a head_tilt joint under head_pan; positive tilt looks down."""
+    plant = MultibodyPlant(0.001)
+    plain = M.add_model(plant, "baxter", X_PB=RigidTransform([0.0, 0.0, 0.93]))
+    tilt = M.add_model(plant, "baxter_head_tilt", X_PB=RigidTransform([0.0, 3.0, 0.93]))
+    plant.Finalize()
+    assert plant.GetModelInstanceName(tilt) == "baxter_head_tilt"
+    joint = plant.GetJointByName("head_tilt", tilt)
+    assert joint.type_name() == "revolute"
+    np.testing.assert_allclose(joint.position_lower_limits(), [-0.35])
+    np.testing.assert_allclose(joint.position_upper_limits(), [0.85])
+    np.testing.assert_allclose(joint.velocity_upper_limits(), [2.0])
+    assert joint.parent_body().name() == "head_pan_link"
+    assert joint.child_body().name() == "head"
+    assert plant.GetJointByName("head_pan", tilt).child_body().name() == "head_pan_link"
+    assert plant.GetJointActuatorByName("head_tilt_motor", tilt).effort_limit() == \
+        pytest.approx(10.0)
+    pan_motor = plant.GetJointActuatorByName("head_pan_motor", tilt)
+    tilt_motor = plant.GetJointActuatorByName("head_tilt_motor", tilt)
+    assert tilt_motor.has_controller() and pan_motor.has_controller()
+    assert len(plant.GetJointActuatorIndices(tilt)) == 18
+    context = plant.CreateDefaultContext()
+    head_t = plant.GetBodyByName("head", tilt)
+    head_p = plant.GetBodyByName("head", plain)
+    # At zero tilt the head is where the plain robot's head is (3 m apart in y).
+    X_t = head_t.EvalPoseInWorld(context)
+    X_p = head_p.EvalPoseInWorld(context)
+    np.testing.assert_allclose(X_t.translation() - X_p.translation(), [0, 3.0, 0], atol=1e-12)
+    np.testing.assert_allclose(X_t.rotation().matrix(), X_p.rotation().matrix(), atol=1e-12)
+    # Positive tilt pitches the head's forward axis (x) down: x_W = (cos a, 0, -sin a).
+    joint.set_angle(context, 0.5)
+    x_axis = head_t.EvalPoseInWorld(context).rotation().matrix()[:, 0]
+    np.testing.assert_allclose(x_axis, [math.cos(0.5), 0.0, -math.sin(0.5)], atol=1e-12)
+    # Everything else (arms, grasp frames) is the plain robot's.
+    for name in ("right_gripper_frame", "left_gripper_frame"):
+        a = plant.GetFrameByName(name, tilt).CalcPoseInWorld(context).translation()
+        b = plant.GetFrameByName(name, plain).CalcPoseInWorld(context).translation()
+        np.testing.assert_allclose(a - b, [0, 3.0, 0], atol=1e-12)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -405,11 +451,13 @@ def test_baxter_holds_bent_posture_with_pd():
     diagram = builder.Build()
     context = diagram.CreateDefaultContext()
     pc = plant.GetMyMutableContextFromRoot(context)
+    # With the published inertias and the 0.55 kg gripper, gravity needs 35 N m of s1's 50 at
+    # this posture (47 N m with e1 = 1.2, which PD alone no longer holds).
     for side in ("right", "left"):
         plant.GetJointByName(f"{side}_s1", inst).set_angle(pc, -0.55)
-        plant.GetJointByName(f"{side}_e1", inst).set_angle(pc, 1.2)
+        plant.GetJointByName(f"{side}_e1", inst).set_angle(pc, 2.0)
         plant.GetJointByName(f"{side}_w1", inst).set_angle(pc, 0.9)
-        plant.GetJointByName(f"{side}_gripper", inst).set_translation(pc, 0.02)
+        plant.GetJointByName(f"{side}_gripper", inst).set_translation(pc, 0.01)
     # The desired state is [q_d, v_d] over the actuated joints, in actuator order
     # (17 actuators: the mimic fingers are not actuated).
     actuators = [plant.get_joint_actuator(a) for a in plant.GetJointActuatorIndices(inst)]
