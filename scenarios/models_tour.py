@@ -73,7 +73,7 @@ class Config:
 
 
 #: Initial postures (actuated joints, actuator order is the model file's joint order).
-BAXTER_POSTURE = {"s0": 0.0, "s1": -0.55, "e0": 0.0, "e1": 1.3, "w0": 0.0, "w1": 0.8, "w2": 0.0}
+BAXTER_POSTURE = {"s0": 0.0, "s1": -0.55, "e0": 0.0, "e1": 2.0, "w0": 0.0, "w1": 0.8, "w2": 0.0}
 ARM6_POSTURE = {"shoulder_pan": 0.0, "shoulder_lift": -1.5708, "elbow": 1.5708,
                 "wrist_1": -1.5708, "wrist_2": -1.5708, "wrist_3": 0.0}
 HUMAN_POSTURE = {"shoulder_flex": 0.3, "elbow": 0.6}

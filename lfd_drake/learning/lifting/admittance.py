@@ -216,6 +216,32 @@ class AdmittanceParams:
         return max(1, int(round(min(self.guard_release_s * growth / self.dt, 2.0**62))))
 
 
+def begin_tick(state, size: int, x: float, xd: float, f: float, fault_hold_ticks: int,
+               decay: float) -> tuple[np.ndarray, bool]:
+    """The fault handling every admittance law starts its tick with.
+
+    Copies ``state`` (checking its shape). On a non-finite sample it raises ``FAULT``,
+    counts the bad tick and, once more than ``fault_hold_ticks`` bad ticks follow each other,
+    decays ``XD_STAR`` by ``decay``; on a good sample it clears both.
+
+    Returns:
+        ``(new_state, good)``: when ``good`` is False the tick is over and ``new_state`` is
+        its result.
+    """
+    s = np.array(state, dtype=float)
+    if s.shape != (size,):
+        raise ValueError(f"state must have shape ({size},), got {s.shape}")
+    if not (np.isfinite(x) and np.isfinite(xd) and np.isfinite(f)):
+        s[FAULT] = 1.0
+        s[BAD_TICKS] += 1.0
+        if s[BAD_TICKS] > fault_hold_ticks:
+            s[XD_STAR] *= decay
+        return s, False
+    s[FAULT] = 0.0
+    s[BAD_TICKS] = 0.0
+    return s, True
+
+
 class AdmittanceLaw:
     """Eq. (4) with the guard and the fault policy, as a step on a flat state vector.
 
@@ -321,17 +347,9 @@ class AdmittanceLaw:
     def step(self, state, x: float, xd: float, f: float) -> np.ndarray:
         """One control tick; returns the new state (the input ``state`` is not modified)."""
         p = self.params
-        s = np.array(state, dtype=float)
-        if s.shape != (self.size,):
-            raise ValueError(f"state must have shape ({self.size},), got {s.shape}")
-        if not (np.isfinite(x) and np.isfinite(xd) and np.isfinite(f)):
-            s[FAULT] = 1.0
-            s[BAD_TICKS] += 1.0
-            if s[BAD_TICKS] > p.fault_hold_ticks:
-                s[XD_STAR] *= self._decay
+        s, good = begin_tick(state, self.size, x, xd, f, p.fault_hold_ticks, self._decay)
+        if not good:
             return s
-        s[FAULT] = 0.0
-        s[BAD_TICKS] = 0.0
         weights = None
         if self.hmm:
             log_b = self.model.joint_log_terms(np.array([x, xd, f])) - self.model.log_weights

@@ -59,8 +59,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from lfd_drake.learning.lifting.admittance import (
-    BAD_TICKS,
-    FAULT,
     GUARD_ALPHA,
     GUARD_COUNT,
     GUARD_ON,
@@ -73,6 +71,7 @@ from lfd_drake.learning.lifting.admittance import (
     AdmittanceLaw,
     AdmittanceParams,
     _clip,
+    begin_tick,
 )
 from lfd_drake.learning.lifting.roles import XD, F, LiftingGMR
 
@@ -214,17 +213,9 @@ class UncertaintyAwareLaw(AdmittanceLaw):
     def step(self, state, x: float, xd: float, f: float) -> np.ndarray:
         """One control tick; returns the new state (the input is not modified)."""
         p, c = self.params, self.calibration
-        s = np.array(state, dtype=float)
-        if s.shape != (self.size,):
-            raise ValueError(f"state must have shape ({self.size},), got {s.shape}")
-        if not (np.isfinite(x) and np.isfinite(xd) and np.isfinite(f)):
-            s[FAULT] = 1.0
-            s[BAD_TICKS] += 1.0
-            if s[BAD_TICKS] > p.fault_hold_ticks:
-                s[XD_STAR] *= self._decay
+        s, good = begin_tick(state, self.size, x, xd, f, p.fault_hold_ticks, self._decay)
+        if not good:
             return s
-        s[FAULT] = 0.0
-        s[BAD_TICKS] = 0.0
         xd_hat, x_hat, p_leader, ll = self.model.tick(x, xd, f)
         var = self.model.query(x, xd, f)["xd_var"]
         w_raw = trust_weight(c, ll, var)
