@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import html
 import importlib
+import os
 import pkgutil
 import sys
 from pathlib import Path
@@ -209,6 +210,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("lfd-drake: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader stopped reading (``lfd-drake list | head -1``): not an error of ours.
+        # Point stdout at /dev/null so the interpreter's final flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 def _report_paths(items: list[str]) -> list[Path]:

@@ -95,3 +95,17 @@ def test_ctrl_c_during_run_is_one_line_and_exit_130(tmp_path, capsys, monkeypatc
     monkeypatch.setattr(cli, "scenario_names", interrupted)
     assert cli.main(["list"]) == 130
     assert "interrupted" in _one_line(capsys)
+
+
+def test_list_into_a_reader_that_stops_early_exits_quietly():
+    # `lfd-drake list | grep -q NAME` closes the pipe after the first match: no traceback.
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "lfd_drake.cli", "list"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0)
+    proc.stdout.read(1)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 0, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
