@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lfd_drake.learning.state_layout import state_slices
 from lfd_drake.learning.tutoring.tutor_model import SIDES, height_from_head, shoulders_from_head
 from lfd_drake.models.generate import HUMAN_LENGTH_RATIOS
 
@@ -195,12 +196,9 @@ class Attention:
         self._speed_alpha = 1.0 - math.exp(-2.0 * math.pi * self.params.speed_cutoff_hz *
                                             self.period)
         n = self.n_objects
-        self._slices, start = {}, 0
-        for name, size in (("saliency", n), ("ranking", n), ("gaze", 3), ("pointed", n),
-                           ("prev", 3 * n), ("speed", n), ("seen", n)):
-            self._slices[name] = slice(start, start + size)
-            start += size
-        self.state_size = start
+        self._slices, self.state_size = state_slices((
+            ("saliency", n), ("ranking", n), ("gaze", 3), ("pointed", n), ("prev", 3 * n),
+            ("speed", n), ("seen", n)))
         self.state = self.initial_state()
 
     def initial_state(self) -> np.ndarray:

@@ -54,6 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lfd_drake.learning.state_layout import state_slices
 from lfd_drake.learning.tutoring.memory import window_slope
 from lfd_drake.learning.tutoring.objects import HAND_RADIUS_M, OBJECTS, SHAPES, _sphere_box
 
@@ -155,12 +156,9 @@ class HandObjectSegmentation:
         if self._win < 2:
             raise ValueError(f"velocity_window must be >= 2, got {self.params.velocity_window!r}")
         n = self.n_objects
-        self._slices, start = {}, 0
-        for name, size in (("vel", 6), ("buf", 2 * self._win * 4), ("count", 2), ("head", 2),
-                           ("clock", 1), ("f", 2 * n), ("active", 2 * n), ("fault", 1)):
-            self._slices[name] = slice(start, start + size)
-            start += size
-        self.state_size = start
+        self._slices, self.state_size = state_slices((
+            ("vel", 6), ("buf", 2 * self._win * 4), ("count", 2), ("head", 2), ("clock", 1),
+            ("f", 2 * n), ("active", 2 * n), ("fault", 1)))
         self.state = self.initial_state()
 
     def initial_state(self) -> np.ndarray:

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lfd_drake.learning.filters import design_lowpass
+from lfd_drake.learning.state_layout import state_slices
 from lfd_drake.learning.tutoring.objects import wrap_angle
 
 __all__ = ["MemoryParams", "ObjectMemory", "window_slope"]
@@ -121,11 +122,7 @@ class ObjectMemory:
         sizes = [("pose", 4 * n), ("vel", 4 * n), ("zp", 4 * n), ("buf", k * 5 * n),
                  ("count", n), ("head", n), ("age", n), ("seen", n), ("since", n),
                  ("frozen", n), ("clock", 1), ("fault", 1)]
-        self._slices, start = {}, 0
-        for name, size in sizes:
-            self._slices[name] = slice(start, start + size)
-            start += size
-        self.state_size = start
+        self._slices, self.state_size = state_slices(sizes)
         self.state = self.initial_state()
 
     # ------------------------------------------------------------------ state vector

@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from lfd_drake.learning.state_layout import state_slices
 from lfd_drake.learning.tutoring.objects import (
     HAND_RADIUS_M,
     OBJECTS,
@@ -233,11 +234,7 @@ class TutorModel:
         c, s = np.cos(self.params.tutor_yaw), np.sin(self.params.tutor_yaw)
         self._R_WT = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         self._R_WT_rows = self._R_WT.tolist()
-        self._slices, start = {}, 0
-        for name, size in self._NAMES:
-            self._slices[name] = slice(start, start + size)
-            start += size
-        self.state_size = start
+        self._slices, self.state_size = state_slices(self._NAMES)
         self.state = self.initial_state()
 
     # ------------------------------------------------------------------ geometry

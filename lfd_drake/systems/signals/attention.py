@@ -8,11 +8,12 @@ from pydrake.systems.framework import LeafSystem
 from lfd_drake.learning.tutoring.attention import Attention as AttentionCore
 from lfd_drake.learning.tutoring.attention import AttentionParams
 from lfd_drake.learning.tutoring.objects import OBJECTS
+from lfd_drake.systems.signals.core_state import CoreStateSystem
 
 __all__ = ["Attention"]
 
 
-class Attention(LeafSystem):
+class Attention(CoreStateSystem):
     """Saliency per object, the ranking with hysteresis and the virtual gaze point.
 
     The periodic update applies :meth:`lfd_drake.learning.tutoring.attention.Attention.
@@ -69,11 +70,6 @@ class Attention(LeafSystem):
         self.DeclareVectorOutputPort("saliency", n, self._calc(self.core.saliency), tick)
         self.DeclareVectorOutputPort("ranking", n, self._calc(self.core.ranking), tick)
         self.DeclareVectorOutputPort("gaze_point", 3, self._calc(self.core.gaze), tick)
-
-    def _calc(self, fn):
-        def calc(context, output):
-            output.SetFromVector(fn(context.get_discrete_state(self._state).get_value()))
-        return calc
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value()

@@ -8,11 +8,12 @@ from pydrake.systems.framework import LeafSystem
 
 from lfd_drake.learning.tutoring.hand_object import HandObjectSegmentation, SegmentationParams
 from lfd_drake.learning.tutoring.objects import OBJECTS
+from lfd_drake.systems.signals.core_state import CoreStateSystem
 
 __all__ = ["HandObjectSegmenter"]
 
 
-class HandObjectSegmenter(LeafSystem):
+class HandObjectSegmenter(CoreStateSystem):
     """f of eq. (2) for every hand and object pair, and the start/end-threshold flags.
 
     The periodic update applies :meth:`lfd_drake.learning.tutoring.hand_object.
@@ -62,11 +63,6 @@ class HandObjectSegmenter(LeafSystem):
         self.DeclareVectorOutputPort("active", 2 * n, self._calc(self.core.active), tick)
         self.DeclareVectorOutputPort("fault", 1, self._calc(
             lambda s: np.array([self.core.fault(s)])), tick)
-
-    def _calc(self, fn):
-        def calc(context, output):
-            output.SetFromVector(fn(context.get_discrete_state(self._state).get_value()))
-        return calc
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value()

@@ -8,11 +8,12 @@ from pydrake.systems.framework import LeafSystem
 from lfd_drake.learning.tutoring.memory import MemoryParams
 from lfd_drake.learning.tutoring.memory import ObjectMemory as MemoryCore
 from lfd_drake.learning.tutoring.objects import OBJECTS
+from lfd_drake.systems.signals.core_state import CoreStateSystem
 
 __all__ = ["ObjectMemory"]
 
 
-class ObjectMemory(LeafSystem):
+class ObjectMemory(CoreStateSystem):
     """Filtered object poses, velocities and confidences from the scene tracker.
 
     A periodic update (``period``, the tracker's 1/30 s) applies
@@ -66,11 +67,6 @@ class ObjectMemory(LeafSystem):
         self.DeclareVectorOutputPort("confidence", n, self._calc(self.core.confidence), tick)
         self.DeclareVectorOutputPort("fault", 1, self._calc(
             lambda s: np.array([self.core.fault(s)])), tick)
-
-    def _calc(self, fn):
-        def calc(context, output):
-            output.SetFromVector(fn(context.get_discrete_state(self._state).get_value()))
-        return calc
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value()

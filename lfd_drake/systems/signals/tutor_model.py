@@ -8,11 +8,12 @@ from pydrake.systems.framework import LeafSystem
 
 from lfd_drake.learning.tutoring.objects import OBJECTS
 from lfd_drake.learning.tutoring.tutor_model import TutorModel, TutorModelParams
+from lfd_drake.systems.signals.core_state import CoreStateSystem
 
 __all__ = ["TutorModelFilter"]
 
 
-class TutorModelFilter(LeafSystem):
+class TutorModelFilter(CoreStateSystem):
     """Tutor head and hands through the kinematic arm model (IK with joint and joint-speed
     limits), with the grasp axes aligned to nearby objects' major axes.
 
@@ -62,11 +63,6 @@ class TutorModelFilter(LeafSystem):
         self.DeclareVectorOutputPort("grasp_axes", 6, self._calc(self.core.grasp_axes), tick)
         self.DeclareVectorOutputPort("fault", 1, self._calc(
             lambda s: np.array([self.core.fault(s)])), tick)
-
-    def _calc(self, fn):
-        def calc(context, output):
-            output.SetFromVector(fn(context.get_discrete_state(self._state).get_value()))
-        return calc
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value()
