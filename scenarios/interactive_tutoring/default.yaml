@@ -69,6 +69,7 @@ segmentation:
   end_threshold: 0.45
   velocity_window: 7
   position_bound_m: 5.0
+  velocity_bound: 50.0
 attention:
   decay_tau_s: 3.0
   motion_speed_m_s: 0.15

@@ -43,6 +43,11 @@ class Case:
         recovers_exactly: After recovery, outputs equal a run without the fault.
         entry: The entry set bad alone in the single-entry variant (an entry the system
             uses: e.g. a selected wrench channel).
+        nan_missing: Inputs whose contract makes NaN the "not seen" marker (a tracker's
+            occluded object or hand): NaN there is data, handled but not a fault; inf and
+            absurd values still are.
+        switches: Inputs read as on/off (``> 0.5``): any value is a valid switch, so only
+            the outputs' sanity is checked.
     """
 
     name: str
@@ -53,6 +58,11 @@ class Case:
     recovers_exactly: bool = False
     ticks: int = 5
     entry: int = -1
+    nan_missing: tuple[str, ...] = ()
+    switches: tuple[str, ...] = ()
+
+    def expects_flag(self, port: str, bad: str) -> bool:
+        return port not in self.switches and not (bad == "nan" and port in self.nan_missing)
 
 
 # ------------------------------------------------------------------ factories
@@ -180,6 +190,32 @@ def _skeleton_features():
         {"skeleton": skel.reshape(-1), "object_position": [1.0, 0.0, 0.8]}
 
 
+
+_OBJS = [0.7, -0.15, 0.925, 0.1, 0.7, 0.15, 0.925, 0.0, 0.8, 0.0, 0.9125, 0.3]
+_TUTOR = [1.6, 0.0, 1.636, 1.2, 0.2, 1.0, 1.25, -0.25, 1.0]   # head, right, left hand
+
+
+def _object_memory():
+    from lfd_drake.systems.signals.object_memory import ObjectMemory
+
+    return ObjectMemory(), {"objects": _OBJS, "freeze": [0.0, 0.0, 0.0]}
+
+
+def _tutor_model():
+    from lfd_drake.learning.tutoring.tutor_model import TutorModelParams
+    from lfd_drake.systems.signals.tutor_model import TutorModelFilter
+
+    return TutorModelFilter(TutorModelParams(tutor_yaw=np.pi)), \
+        {"tutor": _TUTOR, "memory_poses": _OBJS}
+
+
+def _segmenter():
+    from lfd_drake.systems.signals.hand_object_segmentation import HandObjectSegmenter
+
+    return HandObjectSegmenter(), {"tutor_filtered": _TUTOR, "memory_poses": _OBJS,
+                                   "memory_velocities": np.zeros(12)}
+
+
 #: Every online system. A new one is one line here.
 SYSTEMS = [
     Case("butterworth_lowpass", _lowpass, "dropout", nan_ok=("y",), recovers_exactly=True),
@@ -201,6 +237,12 @@ SYSTEMS = [
     Case("gravity_feedforward", _feedforward, lambda o: 1.0, recovers_exactly=True),
     Case("skeleton_features", _skeleton_features, "fault", period=1 / 30.0,
          nan_ok=("user_features", "object_distances")),
+    Case("object_memory", _object_memory, "fault", period=1 / 30.0,
+         nan_missing=("objects",), switches=("freeze",)),
+    Case("tutor_model_filter", _tutor_model, "fault", period=1 / 30.0,
+         nan_missing=("tutor", "memory_poses")),
+    Case("hand_object_segmenter", _segmenter, "fault", period=1 / 30.0,
+         nan_missing=("tutor_filtered",)),
 ]
 
 
@@ -272,7 +314,8 @@ def test_bad_sample_is_held_flagged_and_recovered(case, port, bad):
         assert _flag(case, good) == 0.0, f"{case.name}: flag raised on good samples"
         assert _flag(case, after) == 0.0, f"{case.name}: no recovery after {bad} on {port}"
     _check_sane(case, during, f"during a {bad} on {port}")
-    assert _flag(case, during) == 1.0, f"{case.name}: {bad} on {port} not flagged"
+    if case.expects_flag(port, bad):
+        assert _flag(case, during) == 1.0, f"{case.name}: {bad} on {port} not flagged"
     _check_sane(case, after, f"after a {bad} on {port}")
 
 
@@ -287,7 +330,7 @@ def test_one_bad_entry_among_good_ones_is_a_fault(case, port, bad):
     good, during, after = _run(case, port, BAD[bad], single=True)
     _check_sane(case, during, f"during a {bad} in {port}[{case.entry}]")
     _check_sane(case, after, f"after a {bad} in {port}[{case.entry}]")
-    if isinstance(case.flag, str):
+    if isinstance(case.flag, str) and case.expects_flag(port, bad):
         assert during[case.flag][0] == 1.0, f"{case.name}: {bad} in {port} not flagged"
         assert after[case.flag][0] == 0.0, f"{case.name}: no recovery"
 

@@ -66,7 +66,8 @@ MODES = ("nearest", "centre", "distance")
 
 @dataclass
 class SegmentationParams:
-    """The constants c1..c8 of eqs. (3)--(6) and the two thresholds (module docstring)."""
+    """The constants c1..c8 of eqs. (3)--(6) and the two thresholds (module docstring);
+    ``position_bound_m`` and ``velocity_bound`` (m/s, rad/s) bound a plausible sample."""
 
     c1: float = -100.0
     c2: float = 0.05
@@ -80,6 +81,7 @@ class SegmentationParams:
     end_threshold: float = 0.45
     velocity_window: int = 7
     position_bound_m: float = 5.0
+    velocity_bound: float = 50.0
 
 
 def sigmoid(x: float) -> float:
@@ -124,8 +126,9 @@ class HandObjectSegmentation:
     velocities (4n each). The hand velocities are the least-squares slopes of the last
     ``velocity_window`` hand positions (:func:`~lfd_drake.learning.tutoring.memory.
     window_slope`, the memory's velocity estimator).
-    A non-finite or absurd (beyond ``position_bound_m``) hand or object holds the f and
-    the flags of its pairs and raises :meth:`fault`.
+    A non-finite or absurd hand or object (a position beyond ``position_bound_m``, a yaw
+    beyond 2π, a velocity entry beyond ``velocity_bound`` m/s or rad/s) holds the f and the
+    flags of its pairs and raises :meth:`fault`.
 
     State vector: hand velocities (6), the hands' ring buffers (time, x, y, z per sample),
     their counts and heads, a clock, f (2n), active (2n), fault (1). The pair order is right
@@ -223,8 +226,10 @@ class HandObjectSegmentation:
             times = [r[0] for r in rows]
             for c in range(3):
                 s[o_vel + 3 * k + c] = window_slope(times, [r[c + 1] for r in rows])
-        obj_ok = [ok(Pl[4 * i:4 * i + 3]) and math.isfinite(sum(Pl[4 * i:4 * i + 4])
-                                                            + sum(Vl[4 * i:4 * i + 4]))
+        v_bound = prm.velocity_bound
+        obj_ok = [ok(Pl[4 * i:4 * i + 3]) and abs(Pl[4 * i + 3]) <= math.tau
+                  and math.isfinite(sum(Vl[4 * i:4 * i + 4]))
+                  and max(map(abs, Vl[4 * i:4 * i + 4])) <= v_bound
                   for i in range(n)]
         for k in range(2):
             if not hand_ok[k]:

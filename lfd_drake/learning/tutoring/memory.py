@@ -3,9 +3,9 @@ velocities and a confidence that decays with the time since the last observation
 
 Per object and per frame (30 Hz), a tracked pose ``(x, y, z, yaw)``:
 
-1. is checked: a pose with any NaN is a *miss* (the tracker's NaN), one with an inf or a
-   position beyond ``position_bound_m`` is *rejected* (treated as a miss and flagged in
-   :attr:`fault`);
+1. is checked: a pose with any NaN is a *miss* (the tracker's NaN), one with an inf, a
+   position beyond ``position_bound_m`` or a yaw beyond 2π is *rejected* (treated as a
+   miss and flagged in :attr:`fault`);
 2. has its yaw unwrapped to the branch nearest the current estimate (no 2 pi jumps);
 3. enters a ring buffer with its time; the element-wise median of the last
    ``median_window`` samples (removes single-frame outliers) is
@@ -151,7 +151,8 @@ class ObjectMemory:
         return np.where(seen > 0.5, np.exp(-age / self.params.confidence_tau_s), 0.0)
 
     def fault(self, state) -> float:
-        """1.0 if a sample was rejected (inf, or beyond the position bound) in the last frame."""
+        """1.0 if a sample was rejected (inf, beyond the position bound, yaw beyond 2π) in the
+        last frame."""
         return float(state[self._slices["fault"]][0])
 
     # ------------------------------------------------------------------ the update
@@ -192,7 +193,7 @@ class ObjectMemory:
             total = xi[0] + xi[1] + xi[2] + xi[3]
             miss = total != total          # NaN anywhere: the tracker's miss
             good = not miss and math.isfinite(total) and max(
-                abs(xi[0]), abs(xi[1]), abs(xi[2])) <= bound
+                abs(xi[0]), abs(xi[1]), abs(xi[2])) <= bound and abs(xi[3]) <= math.tau
             if not good and not miss:
                 rejected_any = True
             s[o_frz + i] = 1.0 if frozen[i] else 0.0

@@ -369,12 +369,19 @@ class TutorModel:
             if y.size != 9:
                 raise ValueError(f"tutor must have 9 entries (head, right hand, left hand "
                                  f"xyz), got {y.size}")
+        fault = False
         if objects is not None:
             objects = np.asarray(objects, dtype=float).reshape(-1)
             if objects.size != 4 * self.n_objects:
                 raise ValueError(f"memory_poses must have {4 * self.n_objects} entries, got "
                                  f"{objects.size}")
-        fault = False
+            rows = objects.reshape(-1, 4)
+            # NaN marks an object the memory has not seen (not a fault); inf or a pose
+            # beyond 5 m / a yaw beyond 2π is a fault, and that frame's grasp axes use no
+            # object.
+            if np.isinf(rows).any() or np.nanmax(np.abs(rows[:, :3]), initial=0.0) > 5.0 \
+                    or np.nanmax(np.abs(rows[:, 3]), initial=0.0) > 2 * np.pi:
+                fault, objects = True, None
         head = y[:3]
         if np.isfinite(head).all() and abs(head[2]) < 5.0:
             if s[sl["head_seen"]][0] < 0.5:
