@@ -7,7 +7,10 @@ Prints
    (``score_samples``: its posterior at the last frame is the same filtered ``alpha_T``
    when the window starts at the first sample), for several ``W``;
 2. the real-time factor of one closed-loop GMRa episode (1 ms SAP plant, point contact,
-   F/T sensor, filter, compensation and policy as Python systems), headless.
+   F/T sensor, filter, compensation and policy as Python systems), headless;
+3. the aliased condition (the sill box): the per-tick cost of its GMRa step against the
+   stateless GMR step (eq. (7), the naive baseline, same model) and the real-time factor
+   of one sill-box episode.
 
 Run: ``python benchmarks/bench_container_emptying.py`` (teaches the quick configuration
 first, about 15-25 s).
@@ -77,13 +80,28 @@ def bench_closed_loop(config, models) -> None:
           f"factor {run.extra['real_time_factor']:.2f} (wall incl. build {wall:.1f} s)")
 
 
+def bench_aliased(config, models) -> None:
+    from lfd_drake.scenarios.container_emptying.analysis import policy_step_us
+
+    al = models.aliased
+    steps = policy_step_us(al)
+    print(f"sill box, GMRa step ({al.gmra.n_states} states): {steps['gmra']:8.1f} µs/tick; "
+          f"GMR step {steps['gmr']:8.1f} µs/tick (ratio {steps['gmra'] / steps['gmr']:.2f})")
+    run = ce.simulate(config, driver="gmra", start_xy=ce.aliased.SILL_POSITIONS[1], seed=1,
+                      models=al, time_limit_s=8.0, box=ce.aliased.BOX)
+    print(f"closed loop (GMRa, sill box, position 2): success={run.success}, time to empty "
+          f"{run.time_to_empty_s} s, real-time factor {run.extra['real_time_factor']:.2f}")
+
+
 def main() -> None:
     config = ce.Config.quick()
     t0 = time.perf_counter()
     models = ce.teach(config, seed=0, progress=False)
-    print(f"taught {len(models.demos)} demonstrations in {time.perf_counter() - t0:.1f} s")
+    print(f"taught {len(models.demos)} + {len(models.aliased.demos)} (sill box) "
+          f"demonstrations in {time.perf_counter() - t0:.1f} s")
     bench_tick(models)
     bench_closed_loop(config, models)
+    bench_aliased(config, models)
 
 
 if __name__ == "__main__":

@@ -991,6 +991,7 @@ def all_files() -> dict[str, str]:
         "beam/beam.sdf": beam_sdf(),
         "container/container.sdf": container_sdf(),
         "ball/ball.sdf": ball_sdf(),
+        "container_sill/container_sill.sdf": __import__(f"{__package__}.gen_container_aliased", fromlist=["_"]).container_sill_sdf(),  # noqa: E501
         "block_red/block_red.sdf": block_sdf("red", (0.85, 0.1, 0.1, 1.0)),
         "block_green/block_green.sdf": block_sdf("green", (0.1, 0.7, 0.2, 1.0)),
         "obstacle/obstacle.sdf": obstacle_sdf(),

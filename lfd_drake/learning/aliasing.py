@@ -29,7 +29,34 @@ from scipy.spatial import cKDTree
 from lfd_drake.learning.gmr import check_samples
 from lfd_drake.seeds import rng as named_rng
 
-__all__ = ["conditional_spread", "crossing_demos", "crossing_benchmark"]
+__all__ = ["conditional_spread", "crossing_benchmark", "crossing_demos", "opposed_share"]
+
+
+def _neighbours(X, Y, lengths, k: int, window: int):
+    """Checked ``(x, y (n, d_out), neighbour indices (n, k))``: the ``k`` nearest
+    neighbours of every sample in the standardised features, the own demonstration's
+    samples within ``window`` ticks left out (the rule of the module docstring)."""
+    x = check_samples(X, lengths, name="X")
+    y = np.asarray(Y, dtype=float)
+    y = y[:, None] if y.ndim == 1 else y
+    if y.ndim != 2 or y.shape[0] != x.shape[0] or not np.all(np.isfinite(y)):
+        raise ValueError(f"Y must be finite with {x.shape[0]} rows, got shape {y.shape}")
+    if int(k) < 2 or int(window) < 0:
+        raise ValueError(f"need k >= 2 and window >= 0, got k={k}, window={window}")
+    k, window = int(k), int(window)
+    n = x.shape[0]
+    lengths = np.array([n]) if lengths is None else np.asarray(lengths, dtype=int)
+    demo = np.repeat(np.arange(len(lengths)), lengths)
+    tick = np.concatenate([np.arange(m) for m in lengths])
+    q = min(n, k + 2 * window + 1)
+    if n - (2 * window + 1) < k:
+        raise ValueError(f"too few samples ({n}) for k={k} neighbours outside the window")
+    s = x.std(axis=0)
+    z = (x - x.mean(axis=0)) / np.where(s > 1e-12, s, 1.0)
+    _, idx = cKDTree(z).query(z, k=q)
+    idx = np.atleast_2d(idx)
+    near = (demo[idx] == demo[:, None]) & (np.abs(tick[idx] - tick[:, None]) <= window)
+    return x, y, np.array([row[~m][:k] for row, m in zip(idx, near, strict=True)])
 
 
 def conditional_spread(X, Y, lengths=None, k: int = 10, window: int = 10) -> float:
@@ -47,34 +74,46 @@ def conditional_spread(X, Y, lengths=None, k: int = 10, window: int = 10) -> flo
         ValueError: shapes disagree, non-finite data, ``k < 2``, ``window < 0``, too few
             samples, or a constant command.
     """
-    x = check_samples(X, lengths, name="X")
-    y = np.asarray(Y, dtype=float)
-    y = y[:, None] if y.ndim == 1 else y
-    if y.ndim != 2 or y.shape[0] != x.shape[0] or not np.all(np.isfinite(y)):
-        raise ValueError(f"Y must be finite with {x.shape[0]} rows, got shape {y.shape}")
-    if int(k) < 2 or int(window) < 0:
-        raise ValueError(f"need k >= 2 and window >= 0, got k={k}, window={window}")
-    k, window = int(k), int(window)
-    n = x.shape[0]
-    lengths = np.array([n]) if lengths is None else np.asarray(lengths, dtype=int)
-    demo = np.repeat(np.arange(len(lengths)), lengths)
-    tick = np.concatenate([np.arange(m) for m in lengths])
-    q = min(n, k + 2 * window + 1)
-    if n - (2 * window + 1) < k:
-        raise ValueError(f"too few samples ({n}) for k={k} neighbours outside the window")
+    _, y, nb = _neighbours(X, Y, lengths, k, window)
     total = float(np.trace(np.atleast_2d(np.cov(y, rowvar=False))))
     if not total > 0:
         raise ValueError("the command is constant: the spread is undefined")
-    s = x.std(axis=0)
-    z = (x - x.mean(axis=0)) / np.where(s > 1e-12, s, 1.0)
-    _, idx = cKDTree(z).query(z, k=q)
-    idx = np.atleast_2d(idx)
-    near = (demo[idx] == demo[:, None]) & (np.abs(tick[idx] - tick[:, None]) <= window)
-    spreads = np.empty(n)
-    for i in range(n):
-        nb = idx[i][~near[i]][:k]
-        spreads[i] = y[nb].var(axis=0, ddof=1).sum()
+    spreads = y[nb].var(axis=1, ddof=1).sum(axis=1)
     return float(np.mean(spreads) / total)
+
+
+def opposed_share(X, Y, lengths=None, k: int = 10, window: int = 10,
+                  min_norm: float = 0.25) -> float:
+    """How often the same input needs an *opposite* command (dimensionless, in ``[0, 1]``).
+
+    :func:`conditional_spread` counts every difference between the commands at the same
+    input, also a harmless one (the same direction at two speeds, or moving vs holding
+    still). This counts only opposed directions: over the *moving* samples (command norm
+    ``>= min_norm`` times the RMS command norm), the mean fraction of their moving
+    neighbours (the neighbours of :func:`conditional_spread`) whose command points the
+    other way (negative dot product). A single-valued policy gives 0; one that takes
+    ``+c`` or ``-c`` at the same input with equal frequency gives 0.5.
+
+    Args:
+        X, Y, lengths, k, window: As :func:`conditional_spread`.
+        min_norm: Threshold of a moving sample, relative to the RMS command norm.
+
+    Raises:
+        ValueError: as :func:`conditional_spread`, a negative ``min_norm``, or no moving
+            sample with a moving neighbour.
+    """
+    if not min_norm >= 0:
+        raise ValueError(f"min_norm must be >= 0, got {min_norm!r}")
+    _, y, nb = _neighbours(X, Y, lengths, k, window)
+    norm = np.linalg.norm(y, axis=1)
+    moving = (norm > 0) & (norm >= float(min_norm) * np.sqrt(np.mean(norm ** 2)))
+    dots = np.einsum("id,ikd->ik", y, y[nb])
+    valid = moving[:, None] & moving[nb]
+    count = valid.sum(axis=1)
+    use = moving & (count > 0)
+    if not use.any():
+        raise ValueError("no moving sample with a moving neighbour: the share is undefined")
+    return float(np.mean(((dots < 0) & valid).sum(axis=1)[use] / count[use]))
 
 
 def crossing_demos(n_demos: int = 4, n: int = 200, noise: float = 0.01, rng=None):

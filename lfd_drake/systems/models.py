@@ -30,8 +30,9 @@ Models (see :data:`MODEL_URLS`):
   prismatic joint ``lift_z`` (its position is the gripper height above the floor), frame
   ``grip_frame``.
 * objects: ``bag`` (frame ``handle``), ``beam`` (frames ``end_robot``, ``end_human``),
-  ``container`` (frames ``mount``, ``hole``), ``ball``, ``block_red``, ``block_green``,
-  ``obstacle`` and ``table`` (frame ``top``).
+  ``container`` (frames ``mount``, ``hole``), ``container_sill`` (the same box with a
+  6 mm sill before the hole: container_emptying's aliased condition), ``ball``,
+  ``block_red``, ``block_green``, ``obstacle`` and ``table`` (frame ``top``).
 
 All actuated joints carry ``drake:controller_gains``, so with the SAP solver (the default
 discrete solver) the plant's joint-level PD controllers hold posture once the model
@@ -76,6 +77,7 @@ MODEL_URLS: dict[str, str] = {
     "bag": f"{_PKG}/bag/bag.sdf",
     "beam": f"{_PKG}/beam/beam.sdf",
     "container": f"{_PKG}/container/container.sdf",
+    "container_sill": f"{_PKG}/container_sill/container_sill.sdf",
     "ball": f"{_PKG}/ball/ball.sdf",
     "block_red": f"{_PKG}/block_red/block_red.sdf",
     "block_green": f"{_PKG}/block_green/block_green.sdf",
@@ -105,6 +107,7 @@ EXPECTED_DOFS: dict[str, int] = {
     "bag": 6,
     "beam": 6,
     "container": 6,
+    "container_sill": 6,
     "ball": 6,
     "block_red": 6,
     "block_green": 6,
@@ -127,6 +130,7 @@ _BASE_BODY: dict[str, str] = {
     "bag": "bag",
     "beam": "beam",
     "container": "container",
+    "container_sill": "container",
     "ball": "ball",
     "block_red": "block_red",
     "block_green": "block_green",

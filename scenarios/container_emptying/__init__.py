@@ -29,10 +29,19 @@ import numpy as np
 
 from lfd_drake.partners.haptic_teacher import TeacherParams
 
-from . import analysis, report
+from . import aliased, analysis, report
+from .aliased import AliasedConfig
 from .analysis import centre_position, leave_one_out, random_position, target_verdict
-from .episode import Demo, Handles, build_diagram, simulate  # noqa: F401 (contract)
-from .models import ContainerModels
+from .episode import (  # noqa: F401 (contract)
+    Demo,
+    Handles,
+    build_diagram,
+    closed_loop_row,
+    paired_runs,
+    simulate,
+)
+from .models import ContainerModels, select_and_fit
+from .models import stack as _stack
 
 NAME = "container_emptying"
 SUMMARY = "force-only container emptying: ergodic HMM + GMRa policy from F/T demonstrations"
@@ -78,6 +87,8 @@ class Config:
         n_centre: Closed-loop starts drawn in the centre disc (:func:`centre_position`).
         teacher_reference: Also run the teacher (nominal parameters, seeing the ball)
             from every closed-loop start with the same seed: a ceiling for any policy.
+        aliased: The aliased condition (the sill box, :mod:`.aliased`): the GMRa claim
+            where the same wrench needs different commands.
     """
 
     time_step_s: float = 1e-3
@@ -104,6 +115,7 @@ class Config:
     trained_closed_loop: list[int] = field(default_factory=lambda: list(range(1, 11)))
     n_centre: int = 20
     teacher_reference: bool = True
+    aliased: AliasedConfig = field(default_factory=AliasedConfig)
 
     @classmethod
     def quick(cls) -> "Config":
@@ -150,31 +162,18 @@ def _demo_task(config: Config, pos_id: int, rep: int, seed: int) -> Demo:
     return demo
 
 
-def _stack(demos: list[Demo], selected):
-    return (np.concatenate([d.wrench[:, selected] for d in demos]),
-            np.concatenate([d.omega for d in demos]), [len(d.t) for d in demos])
-
-
 def fit_models(config: Config, demos: list[Demo]) -> ContainerModels:
     """MI feature selection, then the HMMs (all, subset, leave-one-out)."""
-    from lfd_drake.learning.features.mutual_information import (
-        mutual_information_scores,
-        select_features,
-    )
     from lfd_drake.learning.hmm.gmra import fit_gmra_policy
     from lfd_drake.learning.validation import demo_split
 
     ok = [d for d in demos if d.success]
     if len(ok) < 2:
         raise RuntimeError(f"only {len(ok)} of {len(demos)} demonstrations emptied the box")
-    scores = mutual_information_scores(np.concatenate([d.wrench for d in ok]),
-                                       np.concatenate([d.omega for d in ok]),
-                                       random_state=config.fit_seed)
-    selected = select_features(scores, config.n_features)
-    x, y, lengths = _stack(ok, selected)
-    gmra = fit_gmra_policy(x, y, lengths, config.n_states, random_state=config.fit_seed)
+    scores, selected, gmra = select_and_fit(ok, config.n_features, config.n_states,
+                                            config.fit_seed)
     sub = [d for d in ok if d.position_id in config.subset_positions]
-    xs, ys, ls = _stack(sub, selected) if sub else (x, y, lengths)
+    xs, ys, ls = _stack(sub or ok, selected)
     gmra_subset = fit_gmra_policy(xs, ys, ls, config.n_states_subset,
                                   random_state=config.fit_seed)
     train, test = demo_split([d.position_id for d in ok])
@@ -194,28 +193,22 @@ def teach(config: Config, seed: int, progress: bool = True) -> ContainerModels:
     demos = [_demo_task(config, p, r, seed) for p, r in
              tqdm(tasks, desc="demonstrations", disable=not progress, leave=False)]
     models = fit_models(config, demos)
-    models.teach_wall_s = time.perf_counter() - start
     models.n_demos_recorded = len(demos)
+    if config.aliased.enabled:
+        models.aliased = aliased.teach(config, seed, progress)
+    models.teach_wall_s = time.perf_counter() - start
     return models
 
 
 # ------------------------------------------------------------------------- trials
 def _closed_loop(config: Config, models, driver: str, xy, seed: int) -> dict:
-    run = simulate(config, driver=driver, start_xy=xy, seed=seed, models=models)
-    return {"driver": driver, "start_xy": list(map(float, xy)), "success": run.success,
-            "time_to_empty_s": run.time_to_empty_s, "spilled": run.extra["spilled"],
-            "real_time_factor": run.extra["real_time_factor"],
-            "final_ball_xyz": run.extra["final_ball_xyz"]}
+    return closed_loop_row(config, models, driver, xy, seed)[0]
 
 
 def _paired(config: Config, models, xy, seed: int, **tags) -> dict:
-    """Both policies (and the teacher) from the same start with the same seed: common
-    random numbers, so a paired difference is the drivers' and not the noise draws'. The
-    teacher's tremor draws from the same generator, so its noise stream is not
-    draw-for-draw the policies'."""
-    drivers = ("gmra", "gmr") + (("teacher",) if config.teacher_reference else ())
-    return {"runs": [{**_closed_loop(config, models, d, xy, seed), **tags}
-                     for d in drivers]}
+    """Both policies (and the teacher) from the same start with the same seed:
+    :func:`.episode.paired_runs`."""
+    return paired_runs(config, models, xy, seed, **tags)
 
 
 def trained_trial(config: Config, models, trial_id: int, seed: int) -> dict:
@@ -236,7 +229,15 @@ def centre_trial(config: Config, models, trial_id: int, seed: int) -> dict:
                    centre_index=trial_id)
 
 
-BATCHES = {"trained": trained_trial, "random": random_trial, "centre": centre_trial}
+def aliased_trial(config: Config, models, trial_id: int, seed: int) -> dict:
+    """The aliased condition: closed loop in the sill box from random start ``trial_id``
+    (:func:`.aliased.aliased_start`), by the sill box's policies."""
+    return paired_runs(config, models.aliased, aliased.aliased_start(config, trial_id), seed,
+                       box=aliased.BOX, aliased_index=trial_id)
+
+
+BATCHES = {"trained": trained_trial, "random": random_trial, "centre": centre_trial,
+           "aliased": aliased_trial}
 
 
 # -------------------------------------------------------------------- run / evaluate
@@ -283,8 +284,12 @@ def evaluate(config: Config, models: ContainerModels, ctx):
                    desc="closed loop (random)")
     centre = ctx.run(BATCHES["centre"], config, config.n_centre, batch="centre",
                      models=models, desc="closed loop (centre)") if config.n_centre else []
+    al = config.aliased
+    sill = ctx.run(BATCHES["aliased"], config, al.n_trials, batch="aliased", models=models,
+                   desc="closed loop (sill box)") if al.enabled and al.n_trials else []
     conds = {c: [r for o in outs if o.ok for r in o.metrics["runs"]]
              for c, outs in (("trained", trained), ("random", rand), ("centre", centre))}
+    sill_rows = [r for o in sill if o.ok for r in o.metrics["runs"]]
     tr, rr = conds["trained"], conds["random"]
     drivers = ("gmra", "gmr") + (("teacher",) if config.teacher_reference else ())
     steps = analysis.policy_step_us(models)
@@ -306,6 +311,7 @@ def evaluate(config: Config, models: ContainerModels, ctx):
         "trials_trained": tr,
         "trials_random": rr,
         "trials_centre": conds["centre"],
+        **_aliased_metrics(config, models, sill_rows, out),
     })
     metrics["target"] = target_verdict(metrics["success_rate"]["random"],
                                        metrics["paired_time_to_empty"]["random"])
@@ -324,10 +330,35 @@ def evaluate(config: Config, models: ContainerModels, ctx):
     report.figure_times(metrics, out / "time_to_empty.png", config.time_limit_s)
     figs = ["mi_scores.png", "fig5_hmm_all.png", "fig3_hmm_subset.png",
             "multivalued_alpha.png", "fig4_traces.png", "success_rates.png",
-            "time_to_empty.png"]
+            "time_to_empty.png"] + metrics["aliased_figures"]
     metrics["model_files"] = models.save(out)
     return Report(metrics=metrics, markdown=markdown(config, metrics), figures=figs,
-                  outcomes=trained + rand + centre)
+                  outcomes=trained + rand + centre + sill)
+
+
+def _aliased_metrics(config: Config, models, rows: list[dict], out: Path) -> dict:
+    """The GMRa claim where inputs alias, beside the paper's box: the aliasing measure on
+    both boxes' demonstrations, the sill box's paired closed loop (with its alpha-trace
+    figure) and the self-crossing trajectory benchmark."""
+    from lfd_drake.learning.aliasing import crossing_benchmark
+
+    res = {"aliasing": {"paper_box": aliased.aliasing(models), "aliased": None,
+                        "opposed": {"paper_box": aliased.opposition(models), "aliased": None},
+                        "k": aliased.SPREAD_K, "window_ticks": aliased.SPREAD_WINDOW},
+           "crossing": crossing_benchmark(), "aliased": None, "trials_aliased": rows,
+           "aliased_figures": []}
+    if models.aliased is not None and config.aliased.enabled:
+        res["aliasing"]["aliased"] = aliased.aliasing(models.aliased)
+        res["aliasing"]["opposed"]["aliased"] = aliased.opposition(models.aliased)
+        res["aliased"] = aliased.metrics(config, rows, models.aliased)
+        runs = aliased.alpha_traces(config, models.aliased, seed=0)
+        report.figure_aliased(models.aliased, runs, res["aliased"]["state_phases"],
+                              out / "aliased_alpha.png")
+        report.figure_hmm(models.aliased, models.aliased.gmra, models.aliased.demos,
+                          out / "aliased_hmm.png",
+                          f"{models.aliased.gmra.n_states}-state ergodic HMM, sill box")
+        res["aliased_figures"] = ["aliased_alpha.png", "aliased_hmm.png"]
+    return res
 
 
 def markdown(config: Config, metrics: dict) -> str:

@@ -24,7 +24,8 @@ CENTRE_K_SIGMA = 3.0
 #: The ball has left the box when its centre is this far below the floor (m, box frame).
 EXIT_DEPTH_M = -0.02
 #: The key that names a start in each condition's trial rows (pairs runs by start).
-PAIR_KEYS = {"trained": "position_id", "random": "random_index", "centre": "centre_index"}
+PAIR_KEYS = {"trained": "position_id", "random": "random_index", "centre": "centre_index",
+             "aliased": "aliased_index"}
 #: Significance level of the paired comparisons in :func:`target_verdict`.
 TARGET_ALPHA = 0.05
 #: Success rate the target asks of GMRa from random positions.

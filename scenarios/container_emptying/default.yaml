@@ -24,3 +24,9 @@ fit_seed: 0                 # hmmlearn initialisation, MI estimator
 trained_closed_loop: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
 n_centre: 20                # closed-loop starts in the centre disc
 teacher_reference: true     # the teacher from every closed-loop start too
+aliased:                    # the sill box: the GMRa claim where inputs alias (aliased.py)
+  enabled: true
+  positions: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]   # ids into aliased.SILL_POSITIONS
+  demos_per_position: 3
+  n_states: 6               # HMM states (back, run, along wall, done, ...)
+  n_trials: 20              # random starts in the front of the box, paired

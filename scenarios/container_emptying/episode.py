@@ -45,10 +45,13 @@ class Handles:
 # ------------------------------------------------------------------------- diagram
 def build_diagram(config, models=None, *, driver: str, seed: int,
                   teacher_params: TeacherParams | None = None, dropout_prob: float = 0.0,
-                  recording=None):
+                  recording=None, box: str = "container"):
     """The station with a teacher (``driver="teacher"``) or a learned policy (``"gmra"``,
     ``"gmr"``) closing the loop. The F/T sensor draws from ``rng(seed, "ft_sensor")``, the
     teacher's tremor from ``rng(seed, "teacher")`` (:func:`lfd_drake.seeds.rng`).
+    ``box="container_sill"`` is the aliased condition: the sill box and its teacher
+    (:class:`~lfd_drake.systems.partners.sill_teacher.SillTeacher`); the policies are the
+    ``models`` given (for that box, the aliased condition's models).
     Returns ``(diagram, Handles)``."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import LogVectorOutput
@@ -56,6 +59,7 @@ def build_diagram(config, models=None, *, driver: str, seed: int,
     from lfd_drake.seeds import rng
     from lfd_drake.systems.learners.wrench_policy import GMRaPolicy, GMRPolicy
     from lfd_drake.systems.partners.haptic_teacher import HapticTeacher
+    from lfd_drake.systems.partners.sill_teacher import SillTeacher, SillTeacherParams
     from lfd_drake.systems.stations.container import MakeContainerStation
 
     if driver not in ("teacher", "gmra", "gmr"):
@@ -66,14 +70,17 @@ def build_diagram(config, models=None, *, driver: str, seed: int,
         noise_torque=config.noise_torque, noise_force=config.noise_force,
         vibration_gain=config.vibration_gain, dropout_prob=dropout_prob,
         start_s=config.settle_s, cutoff_hz=config.cutoff_hz,
-        filter_order=config.filter_order, recording=recording)
+        filter_order=config.filter_order, recording=recording, box=box)
     station = builder.AddNamedSystem("station", station_diagram)
     wrench = station.GetOutputPort("wrench")
     if driver == "teacher":
         hole_xy = st.plant.GetFrameByName("hole", st.box).GetFixedPoseInBodyFrame() \
             .translation()[:2]
-        ctrl = builder.AddNamedSystem("teacher", HapticTeacher(
-            st.plant, st.arm, st.mount, st.ball, teacher_params or TeacherParams(),
+        sill = box == "container_sill"
+        cls, default = (SillTeacher, SillTeacherParams) if sill else (HapticTeacher,
+                                                                      TeacherParams)
+        ctrl = builder.AddNamedSystem("teacher", cls(
+            st.plant, st.arm, st.mount, st.ball, teacher_params or default(),
             config.control_period_s, rng(seed, "teacher"), hole_xy=hole_xy))
         builder.Connect(station.GetOutputPort("plant_state"), ctrl.get_input_port(0))
         builder.Connect(wrench, ctrl.get_input_port(1))
@@ -94,7 +101,8 @@ def build_diagram(config, models=None, *, driver: str, seed: int,
 
 def simulate(config, *, driver: str, start_xy, seed: int, models=None,
              teacher_params=None, time_limit_s: float | None = None,
-             dropout_prob: float = 0.0, recording=None, hold_after_s: float = 0.0) -> Demo:
+             dropout_prob: float = 0.0, recording=None, hold_after_s: float = 0.0,
+             box: str = "container") -> Demo:
     """Runs one episode from the ball at ``start_xy`` until it has left or time runs out.
 
     The ball has left through the hole when its centre is 2 cm below the box floor under
@@ -105,7 +113,7 @@ def simulate(config, *, driver: str, start_xy, seed: int, models=None,
 
     diagram, h = build_diagram(config, models, driver=driver, seed=seed,
                                teacher_params=teacher_params, dropout_prob=dropout_prob,
-                               recording=recording)
+                               recording=recording, box=box)
     plant, mount, ball = h.plant, h.mount, h.ball
     simulator = Simulator(diagram)
     ctx = simulator.get_mutable_context()
@@ -119,11 +127,13 @@ def simulate(config, *, driver: str, start_xy, seed: int, models=None,
     t0 = config.settle_s  # the task (and the F/T stream) starts once the ball rests
     limit = t0 + (config.time_limit_s if time_limit_s is None else float(time_limit_s))
     t_exit, spilled, max_z, t, z_prev = None, False, -np.inf, 0.0, None
+    trace = []  # (t - settle, ball x, y, z in the box) at every 20 ms check
     start = time.perf_counter()
     while t < limit - 1e-9:
         t_prev, t = t, min(t + 0.02, limit)
         simulator.AdvanceTo(t)
         p = ball_in_box(plant, pc, mount, ball)
+        trace.append((t - t0, *p))
         if t_exit is None:
             max_z = max(max_z, float(p[2]))
             if p[2] < EXIT_DEPTH_M:
@@ -160,4 +170,75 @@ def simulate(config, *, driver: str, start_xy, seed: int, models=None,
         extra={"spilled": spilled, "sim_time_s": float(simulator.get_context().get_time()),
                "real_time_factor": float(simulator.get_context().get_time() / max(wall, 1e-9)),
                "alpha": aux if driver != "teacher" else None, "n_dropout_ticks": n_drop,
-               "final_ball_xyz": ball_in_box(plant, pc, mount, ball).tolist()})
+               "final_ball_xyz": ball_in_box(plant, pc, mount, ball).tolist(),
+               "ball_trace": np.array(trace).reshape(-1, 4)})
+
+
+# ------------------------------------------------------------------------- runs
+#: Where a sill-box run is (:func:`sill_stage`): before the ball first reached the back
+#: wall, between that and hopping the sill, behind the sill.
+SILL_STAGES = ("back", "run", "pocket")
+#: The ball reached the back (-y) wall: its centre below this y (m, box frame).
+BACK_WALL_Y = -0.07
+#: Paired sill-box runs diverge once their ball positions differ by more than this (m).
+DIVERGE_M = 0.01
+
+
+def sill_stage(trace, t: float) -> str:
+    """The stage (:data:`SILL_STAGES`) of a sill-box run at time ``t`` from its ball trace
+    (``(t, x, y, z)`` rows of ``Demo.extra["ball_trace"]``)."""
+    from lfd_drake.partners.sill_teacher import SILL_BACK_Y
+
+    past = trace[trace[:, 0] <= t + 1e-9]
+    if np.any(past[:, 2] > SILL_BACK_Y + BALL_R):
+        return "pocket"
+    return "run" if np.any(past[:, 2] < BACK_WALL_Y) else "back"
+
+
+def closed_loop_row(config, models, driver: str, xy, seed: int,
+                    box: str = "container") -> tuple[dict, Demo]:
+    """One closed-loop run from ``xy``: its trial row and the run. A sill-box row also
+    says whether the ball reached the back wall and hopped the sill."""
+    run = simulate(config, driver=driver, start_xy=xy, seed=seed, models=models, box=box)
+    row = {"driver": driver, "start_xy": list(map(float, xy)), "success": run.success,
+           "time_to_empty_s": run.time_to_empty_s, "spilled": run.extra["spilled"],
+           "real_time_factor": run.extra["real_time_factor"],
+           "final_ball_xyz": run.extra["final_ball_xyz"]}
+    if box == "container_sill":
+        tr = run.extra["ball_trace"]
+        row["reached_back_wall"] = bool(np.any(tr[:, 2] < BACK_WALL_Y))
+        row["hopped_sill"] = sill_stage(tr, np.inf) == "pocket" or run.success
+    return row, run
+
+
+def divergence(a: Demo, b: Demo) -> dict:
+    """Where two sill-box runs from the same start part: the first time their balls are
+    more than :data:`DIVERGE_M` apart (in the floor plane, or one ball gone), and the stage
+    of each run then. ``{"t_s": None}`` if they never part."""
+    ta, tb = a.extra["ball_trace"], b.extra["ball_trace"]
+    n = min(len(ta), len(tb))
+    gap = np.linalg.norm(ta[:n, 1:3] - tb[:n, 1:3], axis=1)
+    gone = (ta[:n, 3] < 0) != (tb[:n, 3] < 0)
+    idx = np.flatnonzero((gap > DIVERGE_M) | gone)
+    if n < max(len(ta), len(tb)) and not idx.size:
+        idx = np.array([n - 1])  # one run ended (emptied) while the other went on
+    if not idx.size:
+        return {"t_s": None}
+    t = float(ta[idx[0], 0])
+    return {"t_s": t, "stage_a": sill_stage(ta, t), "stage_b": sill_stage(tb, t)}
+
+
+def paired_runs(config, models, xy, seed: int, box: str = "container", **tags) -> dict:
+    """Both policies (and the teacher) from the same start with the same seed: common
+    random numbers, so a paired difference is the drivers' and not the noise draws'. The
+    teacher's tremor draws from the same generator, so its noise stream is not
+    draw-for-draw the policies'. In the sill box the GMRa and GMR rows also carry their
+    :func:`divergence` (``a`` = GMRa)."""
+    drivers = ("gmra", "gmr") + (("teacher",) if config.teacher_reference else ())
+    out = {d: closed_loop_row(config, models, d, xy, seed, box) for d in drivers}
+    rows = [{**out[d][0], **tags} for d in drivers]
+    if box == "container_sill":
+        div = divergence(out["gmra"][1], out["gmr"][1])
+        for r in rows[:2]:
+            r["divergence"] = div
+    return {"runs": rows}

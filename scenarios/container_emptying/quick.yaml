@@ -5,3 +5,7 @@ time_limit_s: 10.0
 demo_time_limit_s: 8.0
 trained_closed_loop: [3]
 n_centre: 2
+aliased:
+  positions: [2, 3, 4, 8]
+  demos_per_position: 2
+  n_trials: 1

@@ -192,6 +192,45 @@ def figure_times(metrics: dict, path: Path, time_limit_s: float):
 
 
 
+#: Names of the sill teacher's phases (:mod:`lfd_drake.partners.sill_teacher`).
+SILL_PHASE_NAMES = {0: "back", 1: "along wall", 2: "done", 3: "run"}
+
+
+def figure_aliased(models, runs: dict, state_phases, path: Path):
+    """The sill box, GMRa vs GMR from one start: the ball's y (the sill and the back wall
+    marked), GMRa's alpha and GMR's weights per HMM state (named by the teacher phase it
+    holds), and where the two runs part."""
+    from lfd_drake.partners.sill_teacher import SILL_BACK_Y, SILL_FRONT_Y
+
+    from .episode import divergence
+
+    div = divergence(runs["gmra"], runs["gmr"])
+    fig, axes = new_figure(3, 1, figsize=(9, 7.5), sharex=True)
+    for k, (d, name) in enumerate((("gmra", "HMM/GMRa"), ("gmr", "GMM/GMR"))):
+        tr = runs[d].extra["ball_trace"]
+        axes[0].plot(tr[:, 0], tr[:, 2], color=colour(k), label=name)
+    axes[0].axhspan(SILL_FRONT_Y, SILL_BACK_Y, color="0.8", label="sill")
+    axes[0].axhline(-0.082, color="0.5", ls=":", lw=0.8, label="back wall")
+    axes[0].set_ylabel("ball y in the box (m)")
+    axes[0].legend(fontsize=7, ncol=4)
+    for ax, d, what in ((axes[1], "gmra", "HMM α_t (GMRa)"), (axes[2], "gmr",
+                                                           "GMM weights (GMR)")):
+        r = runs[d]
+        a = r.extra["alpha"]
+        for i in range(a.shape[1]):
+            ph = SILL_PHASE_NAMES.get(state_phases[i], "?") if state_phases else "?"
+            ax.plot(r.t, a[:, i], color=colour(i), lw=1.0, label=f"state {i} ({ph})")
+        ax.set_ylabel(what)
+    axes[1].legend(fontsize=7, ncol=3)
+    axes[2].set_xlabel("t (s)")
+    if div.get("t_s") is not None:
+        for ax in axes:
+            ax.axvline(div["t_s"], color="k", lw=0.8, ls="--")
+    ok = {d: "emptied" if runs[d].success else "not emptied" for d in runs}
+    fig.suptitle(f"sill box: GMRa {ok['gmra']}, GMR {ok['gmr']}; the runs part at "
+                 f"t = {_fmt(div.get('t_s'), '.2f')} s (dashed)")
+    save_figure(fig, path)
+
 
 # ---------------------------------------------------------------------- markdown
 def _fmt(v, spec=".3f"):
@@ -317,6 +356,83 @@ the paired runs at p < {TARGET_ALPHA}: success by McNemar, else time by Wilcoxon
 
 Policy tick (online forward + eq. (8)): {m['policy_step_us']:.1f} µs; GMR tick
 {m['gmr_step_us']:.1f} µs. Closed-loop real-time factor {rtf}.
+""" + aliased_markdown(m)
+
+
+def _pair_cells(p) -> str:
+    if p is None:
+        return "— | — | — | —"
+    return (f"{p['gmra_only_success']} / {p['gmr_only_success']} | {p['mcnemar_p']:.2g} | "
+            f"{p['median_diff_s']:+.2f} | {p['wilcoxon_p']:.2g}")
+
+
+ALIASED_HEADER = (
+    "| condition | aliasing: spread / opposed | GMRa | GMR | teacher | GMRa mean t (s) | "
+    "GMR mean t (s) | "
+    "only GMRa / only GMR emptied | McNemar p | median Δt (s) | Wilcoxon p |\n"
+    + "|---" * 11 + "|")
+
+
+def aliased_markdown(m: dict) -> str:
+    """The section on the GMRa claim where inputs alias (empty for reports without it)."""
+    al, ali, cr = m.get("aliased"), m.get("aliasing"), m.get("crossing")
+    if not ali or not cr:
+        return ""
+    pct = lambda v: _fmt(v, ".0%")  # noqa: E731
+    op = ali.get("opposed") or {}
+    sr, tte = m["success_rate"]["random"], m["mean_time_to_empty_s_by_condition"]["random"]
+    rows = [f"| paper box, {m['n_random_positions']} random starts | "
+            f"{_fmt(ali['paper_box'])} / {_fmt(op.get('paper_box'))} | {pct(sr['gmra'])} | "
+            f"{pct(sr['gmr'])} | "
+            f"{pct(sr.get('teacher'))} | {_fmt(tte['gmra'], '.2f')} | {_fmt(tte['gmr'], '.2f')} | "
+            f"{_pair_cells(m['paired_time_to_empty'].get('random'))} |"]
+    funnel = div = ""
+    if al is not None:
+        s2, t2 = al["success_rate"], al["mean_time_to_empty_s"]
+        rows.append(f"| sill box, {al['n_trials']} random starts | {_fmt(ali['aliased'])} / "
+                    f"{_fmt(op.get('aliased'))} | "
+                    f"{pct(s2.get('gmra'))} | {pct(s2.get('gmr'))} | {pct(s2.get('teacher'))} | "
+                    f"{_fmt(t2.get('gmra'), '.2f')} | {_fmt(t2.get('gmr'), '.2f')} | "
+                    f"{_pair_cells(al['paired_time_to_empty'])} |")
+        names = {"gmra": "HMM/GMRa", "gmr": "GMM/GMR", "teacher": "teacher"}
+        funnel = "\n".join(
+            f"| {names[d]} | {pct(al['reached_back_wall'][d])} | {pct(al['hopped_sill'][d])} | "
+            f"{pct(al['success_rate'][d])} |" for d in al["success_rate"])
+        dv = al["divergence"]
+        stages = lambda k: ", ".join(f"{s} {n}" for s, n in dv[k].items())  # noqa: E731
+        div = (f"The paired GMRa and GMR runs part (balls > 1 cm apart) in {dv['n_parted']} of "
+               f"{dv['n_pairs']} starts, median {_fmt(dv['median_t_s'], '.2f')} s after the "
+               f"start; the GMRa run was then in stage {stages('stage_gmra')}; the GMR run in "
+               f"{stages('stage_gmr')} (back: before the ball first reached the back wall; "
+               "run: until it hopped the sill; pocket: behind it). Figure "
+               "`aliased_alpha.png`: one start, the ball's y and both policies' weights.\n\n"
+               f"Sill-box HMM: {al['n_states']} states on {al['n_demonstrations']} "
+               f"demonstrations, selected channels {', '.join(al['selected_features'])}; "
+               f"each state's teacher phase (0 back, 1 along wall, 2 done, 3 run): "
+               f"{al['state_phases']}.\n")
+        funnel = ("Where the sill-box runs go (share of runs):\n\n| driver | reached the back "
+                  "wall | hopped the sill | emptied |\n|---|---|---|---|\n" + funnel + "\n")
+    ce, cc = cr["reproduction_error"], cr["crossing_error"]
+    return f"""
+## The GMRa claim where inputs alias
+
+The paper's claim is conditional: GMRa (eq. (8)) should beat GMR (eq. (7)) when the same
+sensory input requires different actions. The aliasing measure is the conditional spread of
+the teacher's joint velocities given the selected channels (variance among the
+{ali['k']} nearest neighbours from other parts of the demonstrations, over the total; 0:
+single-valued, 1: two equally likely values); *opposed* is the share of moving neighbours
+whose command points the other way (0: never, 0.5: two opposite values equally often). The
+sill box adds a 6 mm sill in front of the
+hole: the teacher backs the ball up and lets it roll back through its start to hop the sill.
+
+{ALIASED_HEADER}
+{chr(10).join(rows)}
+
+{funnel}
+{div}
+Self-crossing trajectory (figure-eight, {cr['n_states']}-state HMM, aliasing
+{cr['aliasing']:.3f}): velocity reproduction error (RMS) GMRa {ce['gmra']:.3f} vs GMR
+{ce['gmr']:.3f}; within 0.15 of the crossing {cc['gmra']:.3f} vs {cc['gmr']:.3f}.
 """
 
 

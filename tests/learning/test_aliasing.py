@@ -49,3 +49,29 @@ def test_crossing_benchmark_gmra_beats_gmr():
     assert r["reproduction_error"]["gmra"] < r["reproduction_error"]["gmr"]
     assert r["crossing_error"]["gmra"] < 0.7 * r["crossing_error"]["gmr"]
     assert 0.0 < r["aliasing"] < 0.2  # aliased only near the crossing
+
+
+def test_opposed_share_counts_only_opposite_commands():
+    from lfd_drake.learning.aliasing import opposed_share
+
+    rng = np.random.default_rng(1)
+    x = rng.uniform(0.0, 1.0, (600, 1))
+    two = np.where(rng.random(600) < 0.5, 1.0, -1.0)
+    assert opposed_share(x, two, k=10) == pytest.approx(0.5, abs=0.05)
+    # moving vs holding still at the same input: a large spread, but nothing opposed
+    hold = np.where(rng.random(600) < 0.5, 1.0, 0.0)
+    assert conditional_spread(x, hold, k=10) > 0.9
+    assert opposed_share(x, hold, k=10) == 0.0
+    # the same direction at two speeds: nothing opposed either
+    assert opposed_share(x, np.where(rng.random(600) < 0.5, 1.0, 0.3), k=10) == 0.0
+    # hand-worked: the four clusters of test_hand_worked_value (k = 3, window = 0): every
+    # sample has one neighbour that agrees and two that oppose it
+    base = np.repeat(np.arange(4) * 100.0, 2)
+    xa, xb = base + np.tile([0.0, 0.1], 4), base + np.tile([0.2, 0.3], 4)
+    xc = np.r_[xa, xb][:, None]
+    yc = np.c_[np.r_[np.ones(8), -np.ones(8)], np.zeros(16)]  # 2-D commands, dot product
+    assert opposed_share(xc, yc, lengths=[8, 8], k=3, window=0) == pytest.approx(2 / 3)
+    with pytest.raises(ValueError, match="min_norm"):
+        opposed_share(xc, yc, k=3, window=0, min_norm=-1.0)
+    with pytest.raises(ValueError, match="no moving sample"):
+        opposed_share(xc, np.zeros(16), k=3, window=0)

@@ -33,7 +33,7 @@ def test_scenario_contract():
 
     assert check_scenario(ce) == []
     assert ce.Models is ce.ContainerModels and set(ce.BATCHES) == {"trained", "random",
-                                                                   "centre"}
+                                                                   "centre", "aliased"}
 
 
 def test_old_model_files_load_as_models():
@@ -48,7 +48,9 @@ def test_old_model_files_load_as_models():
 @pytest.fixture(scope="module")
 def small_config():
     return ce.Config(positions=[1, 3, 5, 8], demos_per_position=2, demo_time_limit_s=6.0,
-                     time_limit_s=8.0, trained_closed_loop=[3])
+                     time_limit_s=8.0, trained_closed_loop=[3],
+                     aliased=ce.AliasedConfig(positions=[2, 3, 4, 8], demos_per_position=2,
+                                              n_trials=1))
 
 
 @pytest.fixture(scope="module")
@@ -190,7 +192,8 @@ def test_saved_policy_files_load_back_without_pickle(small_models, tmp_path):
     import json
 
     files = small_models.save(tmp_path)
-    assert files == ["gmra.npz", "gmra_subset.npz", "features.json"]
+    assert files == ["gmra.npz", "gmra_subset.npz", "features.json", "gmra_aliased.npz",
+                     "features_aliased.json"]
     g = GMRa.load(tmp_path / "gmra.npz")
     x = small_models.demos[0].wrench[:, small_models.selected]
     np.testing.assert_allclose(g.predict_sequence(x), small_models.gmra.predict_sequence(x),
@@ -199,6 +202,44 @@ def test_saved_policy_files_load_back_without_pickle(small_models, tmp_path):
         assert "__header__" in data.files
     feats = json.loads((tmp_path / "features.json").read_text())
     assert feats["selected"] == small_models.selected.tolist()
+    back = ce.Models.load(tmp_path)
+    xa = small_models.aliased.demos[0].wrench[:, small_models.aliased.selected]
+    np.testing.assert_allclose(back.aliased.gmra.predict_sequence(xa),
+                               small_models.aliased.gmra.predict_sequence(xa), atol=1e-12)
+
+
+# ------------------------------------------------------------ the aliased condition
+def test_sill_stops_a_ball_without_a_run_up(small_config):
+    """Tilting straight towards the hole from rest (no back-up: ``tilt_back`` < 0 sends the
+    ball to +y at once), the ball stays in front of the sill."""
+    from lfd_drake.partners.sill_teacher import SILL_FRONT_Y, SillTeacherParams
+
+    run = ce.simulate(small_config, driver="teacher", start_xy=(0.0, 0.0), seed=1,
+                      teacher_params=SillTeacherParams(tilt_back=-0.25), time_limit_s=3.0,
+                      box="container_sill")
+    tr = run.extra["ball_trace"]
+    assert not run.success and tr[-1, 2] < SILL_FRONT_Y and tr[-1, 3] > 0.0
+    assert tr[-1, 2] > 0.0  # it did roll towards the hole, up to the sill
+
+
+def test_sill_teacher_backs_up_rolls_back_through_its_start_and_empties(small_models):
+    from lfd_drake.partners.sill_teacher import PHASE_BACK, PHASE_RUN
+
+    al = small_models.aliased
+    assert len(al.demos) == al.n_demos_recorded == 8
+    for d in al.demos:
+        assert d.success and d.phase[0] == PHASE_BACK
+        run = np.flatnonzero(d.phase == PHASE_RUN)
+        assert run.size and d.extra["ball_trace"][:, 2].min() < ce.episode.BACK_WALL_Y
+        # in the run the ball passes its start again (the same torques), moving to the hole
+        tx0 = d.wrench[0, 0]
+        assert np.min(np.abs(d.wrench[run, 0] - tx0)) < 2e-3
+    # the teacher's command is multi-valued in the torques here, not in the paper's box
+    spread_sill = ce.aliased.aliasing(al)
+    spread_paper = ce.aliased.aliasing(small_models)
+    assert spread_sill > 2.0 * spread_paper, (spread_sill, spread_paper)
+    # and opposite commands at the same torques: there, not in the paper's box
+    assert ce.aliased.opposition(al) > 0.1 > ce.aliased.opposition(small_models)
 
 
 def test_centre_starts_lie_in_the_derived_disc_and_are_seeded():
@@ -327,3 +368,20 @@ def test_quick_evaluation_reports_the_centre_condition(small_config, small_model
     assert (tmp_path / "success_rates.png").stat().st_size > 1000
     assert (tmp_path / "time_to_empty.png").stat().st_size > 1000
     assert "time_to_empty.png" in rep.figures
+    # the aliased condition, side by side with the paper's box
+    al = m["aliased"]
+    assert m["aliasing"]["aliased"] > 2.0 * m["aliasing"]["paper_box"] > 0.0
+    assert m["aliasing"]["opposed"]["aliased"] > 0.1 > m["aliasing"]["opposed"]["paper_box"]
+    assert [r["driver"] for r in m["trials_aliased"]] == ["gmra", "gmr", "teacher"]
+    assert al["success_rate"]["teacher"] == 1.0
+    assert al["success_rate"]["gmra"] == 1.0 and al["hopped_sill"]["gmra"] == 1.0
+    assert al["reached_back_wall"]["gmra"] == 1.0  # GMRa backs up first, as taught
+    assert 0.0 < al["mean_time_to_empty_s"]["gmra"] <= cfg.time_limit_s
+    assert set(al["success_rate"]) == {"gmra", "gmr", "teacher"}
+    assert al["paired_time_to_empty"]["n_pairs"] == 1
+    assert al["divergence"]["n_pairs"] == 1
+    cr = m["crossing"]["reproduction_error"]
+    assert cr["gmra"] < cr["gmr"]
+    assert "where inputs alias" in rep.markdown and "sill box" in rep.markdown
+    assert (tmp_path / "aliased_alpha.png").stat().st_size > 1000
+    assert "aliased_alpha.png" in rep.figures

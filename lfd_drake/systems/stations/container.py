@@ -22,14 +22,15 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from lfd_drake.systems.models import add_model
+from lfd_drake.paths import MODELS_PACKAGE
+from lfd_drake.systems.models import add_model, make_parser
 from lfd_drake.systems.sensors.force_torque import ForceTorqueSensor
 from lfd_drake.systems.signals.feedforward import GravityFeedforward
 from lfd_drake.systems.signals.integrators import JointVelocityIntegrator
 from lfd_drake.systems.signals.lowpass import ButterworthLowPass
 from lfd_drake.systems.signals.mass_compensation import MassCompensation
 
-__all__ = ["ARM6_JOINTS", "ARM6_POSTURE", "BOX_COM", "BOX_MASS", "STANDOFF",
+__all__ = ["ARM6_JOINTS", "ARM6_POSTURE", "BOXES", "BOX_COM", "BOX_MASS", "STANDOFF",
            "ContainerStation", "MakeContainerStation"]
 
 #: Arm posture with the flange pointing up, holding the box level on top of it (rad).
@@ -41,6 +42,10 @@ BOX_MASS = 0.5
 BOX_COM = (0.0, -0.002064978, 0.020110132)
 #: Height of the F/T standoff between the flange and the container (m).
 STANDOFF = 0.04
+#: The boxes the station can hold: ``container`` (the paper's) and ``container_sill`` (the
+#: same box with a sill in front of the hole, ``models/gen_container_aliased.py``; same mass
+#: properties, so :data:`BOX_MASS` and :data:`BOX_COM` hold for both).
+BOXES = ("container", "container_sill")
 
 
 @dataclass
@@ -67,7 +72,8 @@ def MakeContainerStation(rng: np.random.Generator, *, time_step: float = 1e-3,
                          sensor_period: float = 1e-3, noise_torque: float = 2e-3,
                          noise_force: float = 0.05, vibration_gain: float = 0.02,
                          dropout_prob: float = 0.0, start_s: float = 0.0,
-                         cutoff_hz: float = 5.0, filter_order: int = 2, recording=None):
+                         cutoff_hz: float = 5.0, filter_order: int = 2, recording=None,
+                         box: str = "container"):
     """The container scene with its F/T chain as one Diagram.
 
     .. pydrake_system::
@@ -97,15 +103,27 @@ def MakeContainerStation(rng: np.random.Generator, *, time_step: float = 1e-3,
         start_s: The F/T stream starts at this time (s).
         cutoff_hz, filter_order: Butterworth low-pass.
         recording: Optional :class:`lfd_drake.systems.recording.Recording`.
+        box: One of :data:`BOXES`.
 
     Returns:
         ``(diagram, ContainerStation)``.
+
+    Raises:
+        ValueError: ``box`` is not one of :data:`BOXES`.
     """
+    if box not in BOXES:
+        raise ValueError(f"box must be one of {BOXES}, got {box!r}")
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
     arm = add_model(plant, "arm6")
-    box = add_model(plant, "container", parent_frame=plant.GetFrameByName("flange", arm),
-                    X_PB=RigidTransform([0, 0, STANDOFF]))
+    flange = plant.GetFrameByName("flange", arm)
+    if box == "container":
+        box = add_model(plant, "container", parent_frame=flange,
+                        X_PB=RigidTransform([0, 0, STANDOFF]))
+    else:
+        (box,) = make_parser(plant).AddModels(url=f"package://{MODELS_PACKAGE}/{box}/{box}.sdf")
+        plant.WeldFrames(flange, plant.GetBodyByName("container", box).body_frame(),
+                         RigidTransform([0, 0, STANDOFF]))
     ball_inst = add_model(plant, "ball")
     joints = [plant.GetJointByName(n, arm) for n in ARM6_JOINTS]
     for j, q in zip(joints, ARM6_POSTURE, strict=True):
