@@ -5,7 +5,10 @@ Prints, on the model taught in quick mode:
 * µs per tick of the controller's GMR step (both regressions, weights, log-likelihood,
   role split): :meth:`LiftingGMR.query` (with variances, returns a dict),
   :meth:`LiftingGMR.tick` (the per-tick path) and one full eq. (4) tick
-  (:meth:`AdmittanceLaw.step`, which calls ``tick``), against the ``gmr`` package's
+  (:meth:`AdmittanceLaw.step`, which calls ``tick``), one tick of ours
+  (:class:`~lfd_drake.learning.lifting.blend.UncertaintyAwareLaw`, which calls
+  :meth:`LiftingGMR.tick_var`) and the same law with the variance from ``query`` (its
+  naive baseline), against the ``gmr`` package's
   ``predict`` for the same two regressions on the same mixture (one sample per call, as
   in a control loop);
 * the real-time factor of one closed-loop lift (plant + sensor + partner + controller) against
@@ -38,6 +41,7 @@ def main() -> None:
 
     from lfd_drake.learning.lifting import AdmittanceLaw
     from lfd_drake.scenarios import collaborative_lifting as cl
+    from lfd_drake.scenarios.collaborative_lifting import analysis
 
     cfg = cl.Config.quick()
     models = cl.teach(cfg, 0, progress=False)
@@ -60,6 +64,30 @@ def main() -> None:
             state[0] = law.step(state[0], r[0], r[1], r[2])
 
         print(f"AdmittanceLaw.step (eq. 4 + guard):   {_best_us(tick, rows):8.1f} us/tick")
+        model = models.lifting_gmr(cfg.gmr_mode)
+        us = _best_us(lambda r, m=model: m.tick_var(r[0], r[1], r[2]), rows)
+        print(f"LiftingGMR.tick_var (+ Var[xd|x,F]):  {us:8.1f} us/tick")
+        ours = analysis.ours_law(cfg, models, cl.controller_params(cfg, models, guard=False))
+
+        class QueryPath(type(ours)):  # the variance from query (the path before tick_var)
+            def step(self, s, x, xd, f):
+                real = self.model.tick_var
+                self.model.tick_var = lambda x, xd, f: (*real(x, xd, f)[:4],
+                                                         self.model.query(x, xd, f)["xd_var"])
+                try:
+                    return super().step(s, x, xd, f)
+                finally:
+                    self.model.tick_var = real
+
+        slow = QueryPath(ours.model, ours.params, ours.calibration)
+        for name, lw in (("UncertaintyAwareLaw.step (ours)", ours),
+                         ("  same, variance by query (naive)", slow)):
+            st = [lw.initial_state()]
+
+            def tick_ours(r, lw=lw, st=st):
+                st[0] = lw.step(st[0], r[0], r[1], r[2])
+
+            print(f"{name:37s} {_best_us(tick_ours, rows):8.1f} us/tick")
         ref = GMM(n_components=g.n_components_, priors=g.weights_, means=g.means_,
                   covariances=g.covariances_)
         iv, ip = np.array([0, 2]), np.array([1, 2])

@@ -2,9 +2,20 @@
 
 One person holds the human end of the beam: :class:`PartnerParams` (impedance leader,
 variable-damping follower, role switches, abrupt stop), :func:`sample_partner` (a random
-person, or a trial of one) and :func:`partner_force` (the interaction force at one instant,
-a pure function of the person, a small memory and the beam state). The Drake wrapper is
+person, or a trial of one), :func:`sample_adaptation` / :func:`adaptive_partner` (the same
+person adapting to the robot: a leader who yields when the robot resists, a follower whose
+damping drops as the motion becomes familiar) and :func:`partner_force` (the interaction
+force at one instant, a pure function of the person, a small memory and the beam state;
+:func:`initial_memory` is the memory before the first call). The Drake wrapper is
 :class:`lfd_drake.systems.partners.lift.LiftPartner`.
+
+The adaptive partners follow two findings of the physical-HRI literature (sources in
+docs/scenarios/collaborative_lifting.md): people lower their arm impedance and yield when a
+partner resists their intended motion instead of fighting it (role negotiation, Reed &
+Peshkin 2008; Mörtl et al. 2012; Groten et al. 2009 on dominance), and they reduce
+co-contraction -- impedance -- as a movement becomes familiar (Franklin et al. 2008; Burdet
+et al. 2001). The functional forms and ranges below are this module's choices (the papers
+measure the direction and the order of magnitude, not a law for a lifting dyad).
 
 Nothing here imports pydrake.
 """
@@ -17,7 +28,14 @@ import numpy as np
 
 from lfd_drake.partners.trajectories import min_jerk_scalar
 
-__all__ = ["BEHAVIOURS", "PartnerParams", "sample_partner", "partner_force"]
+__all__ = ["BEHAVIOURS", "PartnerParams", "sample_partner", "sample_adaptation",
+           "ADAPTATION_RANGES", "adaptive_partner", "initial_memory", "MEMORY_SIZE",
+           "partner_force"]
+
+#: Length of :func:`partner_force`'s memory from :func:`initial_memory`: ``[phase_index,
+#: phase_x0, phase_t0, resistance, familiarity_path, last_t]`` (a 3-entry memory without the
+#: last three is accepted for partners that do not adapt).
+MEMORY_SIZE = 6
 
 
 def _clip(v: float, lo: float, hi: float) -> float:
@@ -49,6 +67,19 @@ class PartnerParams:
         behaviour: One of :data:`BEHAVIOURS`.
         switch_times: Times of the role changes (s, for the switching behaviours), or of
             the brake (abrupt stop).
+        adapt_stiffness: Yielding gain ``g`` of a leader (1/N): the leader's stiffness is
+            ``K max(stiffness_floor, 1 / (1 + g r))`` where ``r`` is the resistance the
+            person has felt, a first-order average (time constant ``resist_tau``) of the
+            magnitude of the leader's own force ``|K_eff (x_p - x) + B (xd_p - xd)|`` (a
+            robot that moves with the plan needs little force, one that resists a lot).
+            ``0``: no adaptation.
+        resist_tau: Time constant of that average (s).
+        stiffness_floor: Smallest share of ``K`` a yielding leader keeps.
+        adapt_damping: Largest fractional drop ``a`` of a follower's damping with
+            familiarity: ``B_0`` and ``B_min`` are scaled by ``1 - a (1 - exp(-e /
+            familiar_path))``, ``e`` the path the beam has travelled while the person
+            followed (m). ``0``: no adaptation.
+        familiar_path: Path length ``e_c`` over which the motion becomes familiar (m).
     """
 
     stiffness: float = 250.0
@@ -65,17 +96,34 @@ class PartnerParams:
     tremor: float = 0.3
     behaviour: str = "leader"
     switch_times: list = field(default_factory=list)
+    adapt_stiffness: float = 0.0
+    resist_tau: float = 0.5
+    stiffness_floor: float = 0.3
+    adapt_damping: float = 0.0
+    familiar_path: float = 0.1
 
     def __post_init__(self):
         if self.behaviour not in BEHAVIOURS:
             raise ValueError(f"behaviour must be one of {BEHAVIOURS}, got {self.behaviour!r}")
         for name in ("stiffness", "damping", "follower_damping", "follower_damping_min",
-                     "damping_speed", "hand_mass", "duration", "delay", "cue_time", "tremor"):
+                     "damping_speed", "hand_mass", "duration", "delay", "cue_time", "tremor",
+                     "adapt_stiffness", "resist_tau", "stiffness_floor", "adapt_damping",
+                     "familiar_path"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         if self.duration <= 0 or self.damping_speed <= 0 or self.hand_mass <= 0:
             raise ValueError("duration, damping_speed and hand_mass must be > 0")
+        if self.resist_tau <= 0 or self.familiar_path <= 0:
+            raise ValueError("resist_tau and familiar_path must be > 0")
+        if self.stiffness_floor > 1 or self.adapt_damping >= 1:
+            raise ValueError(f"need stiffness_floor <= 1 and adapt_damping < 1, got "
+                             f"{self.stiffness_floor}, {self.adapt_damping}")
+
+    @property
+    def adaptive(self) -> bool:
+        """The person adapts to the robot (either adaptation gain is non-zero)."""
+        return self.adapt_stiffness > 0 or self.adapt_damping > 0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -140,6 +188,37 @@ def sample_partner(rng: np.random.Generator, behaviour: str = "leader",
     return p
 
 
+#: Ranges of :func:`sample_adaptation` (log-uniform; ``adapt_damping`` uniform).
+ADAPTATION_RANGES = {"adapt_stiffness": (0.03, 0.15), "resist_tau": (0.3, 0.8),
+                     "adapt_damping": (0.3, 0.7), "familiar_path": (0.05, 0.15)}
+
+
+def sample_adaptation(rng: np.random.Generator) -> dict:
+    """A person's adaptation parameters (:class:`PartnerParams` fields) from
+    :data:`ADAPTATION_RANGES`: at a resistance of 10 N a leader keeps 40-77 % of the
+    stiffness; after a lift's path of ``3 familiar_path`` a follower's damping is 32-72 %
+    of the first contact's."""
+    def lu(lo, hi):
+        return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+
+    r = ADAPTATION_RANGES
+    return {"adapt_stiffness": lu(*r["adapt_stiffness"]), "resist_tau": lu(*r["resist_tau"]),
+            "adapt_damping": float(rng.uniform(*r["adapt_damping"])),
+            "familiar_path": lu(*r["familiar_path"])}
+
+
+def adaptive_partner(p: PartnerParams, adaptation: dict) -> PartnerParams:
+    """``p`` (behaviour, switch times and all) with the adaptation fields of
+    :func:`sample_adaptation` set."""
+    return PartnerParams(**{**p.to_dict(), **adaptation})
+
+
+def initial_memory() -> np.ndarray:
+    """:func:`partner_force`'s memory before the first call (:data:`MEMORY_SIZE` entries:
+    no phase started, no resistance felt, nothing familiar, no previous call)."""
+    return np.array([-1.0, np.nan, np.nan, 0.0, 0.0, np.nan])
+
+
 def partner_force(p: PartnerParams, memory: np.ndarray, t: float, x: float, xd: float,
                   x_start: float) -> tuple[float, np.ndarray]:
     """Interaction force of a simulated partner (without its weight support).
@@ -156,10 +235,17 @@ def partner_force(p: PartnerParams, memory: np.ndarray, t: float, x: float, xd: 
     * ``brake``: the abrupt stop -- a stiff (3 K, 3 B) impedance to the height at the brake
       instant.
 
+    An adaptive person (:attr:`PartnerParams.adaptive`) scales ``K`` of ``lead`` by the
+    resistance felt so far and ``B_0``, ``B_min`` of ``follow`` by the familiarity (see the
+    :class:`PartnerParams` attributes; both states are advanced by the time since the last
+    call, after the force of this call is computed from them). With both gains ``0`` the
+    force is the same, bit for bit, as without the adaptation state.
+
     Args:
         p: The person.
-        memory: ``(3,)`` array ``[phase_index_started, phase_x0, phase_t0]`` updated in place
-            semantics (a new array is returned); start with ``[-1, nan, nan]``.
+        memory: :func:`initial_memory` (or, for a person who does not adapt, the 3-entry
+            ``[-1, nan, nan]``): ``[phase_index_started, phase_x0, phase_t0, resistance,
+            familiarity_path, last_t]``, value semantics (a new array is returned).
         t, x, xd: Time and beam end state.
         x_start: Height at the start of the trial.
 
@@ -172,21 +258,37 @@ def partner_force(p: PartnerParams, memory: np.ndarray, t: float, x: float, xd: 
         if t >= ts + p.delay:
             idx = i
     mem = np.array(memory, dtype=float)
+    if mem.shape not in ((3,), (MEMORY_SIZE,)) or (p.adaptive and mem.shape != (MEMORY_SIZE,)):
+        raise ValueError(f"memory must have shape ({MEMORY_SIZE},) (initial_memory()), or (3,) "
+                         f"for a person who does not adapt; got {mem.shape}")
+    dt = 0.0
+    if mem.shape == (MEMORY_SIZE,):
+        dt = 0.0 if np.isnan(mem[5]) else max(0.0, t - float(mem[5]))
+        mem[5] = t
     if idx < 0:
         return 0.0, mem
     role, ts = phases[idx]
     if int(mem[0]) != idx:
-        mem[:] = (idx, x, t)
+        mem[:3] = (idx, x, t)
     x0, t0 = float(mem[1]), float(mem[2])
     goal = x_start + p.lift
     if role == "lead":
         remaining = (goal - x0) / max(p.lift, 1e-6)
         dur = p.duration * _clip(remaining, 0.4, 1.0)
         xp, vp = min_jerk_scalar(t, t0, dur, x0, goal)
-        return float(p.stiffness * (xp - x) + p.damping * (vp - xd)), mem
+        k = p.stiffness
+        if p.adapt_stiffness > 0:
+            k *= max(p.stiffness_floor, 1.0 / (1.0 + p.adapt_stiffness * float(mem[3])))
+        force = float(k * (xp - x) + p.damping * (vp - xd))
+        if p.adapt_stiffness > 0:
+            mem[3] += min(1.0, dt / p.resist_tau) * (abs(force) - mem[3])
+        return force, mem
     if role == "brake":
         return float(3.0 * p.stiffness * (x0 - x) - 3.0 * p.damping * xd), mem
     b = p.follower_damping_min + (p.follower_damping - p.follower_damping_min) * np.exp(
         -abs(xd) / p.damping_speed)
+    if p.adapt_damping > 0:
+        b *= 1.0 - p.adapt_damping * (1.0 - np.exp(-float(mem[4]) / p.familiar_path))
+        mem[4] += abs(xd) * dt
     cue = p.cue_force if (idx == 0 and t - t0 < p.cue_time) else 0.0
     return float(-b * xd + cue), mem

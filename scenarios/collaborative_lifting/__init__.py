@@ -63,8 +63,9 @@ class Config:
     CUSUM engage level (else the fixed dwell), ``guard_goal_hold`` the goal hold; ``plan``
     (not empty) fixes the behaviour of trial ``i`` to ``plan[i % len(plan)]``; ``dropout``
     is the ``[t0, t1]`` force dropout of ``run``; ``partner_height_m`` only draws the
-    partner in recordings. ``goal_band_m``, ``settle_speed``, ``max_force_N``,
-    ``jerk_factor``, ``speed_ratio_range`` and ``max_dip_m`` define success (``assess``).
+    partner in recordings; ``adaptive_partners`` adds the condition in which the subjects
+    adapt to the robot (``paper`` and ``ours``). ``goal_band_m``, ``settle_speed``,
+    ``max_force_N``, ``jerk_factor``, ``speed_ratio_range``, ``max_dip_m``: success.
     """
 
     time_step_s: float = 5e-3
@@ -99,6 +100,7 @@ class Config:
     max_dip_m: float = 0.03
     dropout: list[float] = field(default_factory=lambda: [2.0, 2.15])
     partner_height_m: float = 1.75
+    adaptive_partners: bool = True
 
     @classmethod
     def quick(cls) -> "Config":
@@ -315,17 +317,12 @@ def teach(config: Config, seed: int, progress: bool = True) -> LiftModels:
 
 
 # ------------------------------------------------------------------------------ trials
-def trial_partner(config: Config, trial_id: int, seed: int) -> PartnerParams:
-    """The subject of trial ``trial_id`` with this trial's draws (switch times...)."""
-    subject, behaviour = trial_plan(config, trial_id)
-    return sample_partner(rng(seed, "partner_params"), behaviour,
-                          base=subject_params(config, subject))
-
-
 def trial_traces(config: Config, models: LiftModels, trial_id: int, seed: int,
-                 variant: str = "gmr", recording=None, dropouts=()) -> tuple[dict, PartnerParams]:
-    """Simulates one trial with the ``gmr``, ``guarded`` or ``hmm`` controller."""
-    partner = trial_partner(config, trial_id, seed)
+                 variant: str = "gmr", recording=None, dropouts=(),
+                 adaptive: bool = False) -> tuple[dict, PartnerParams]:
+    """Simulates one trial with the ``gmr``, ``guarded``, ``hmm`` or ``ours`` controller
+    (``adaptive``: the subject adapts to the robot, :func:`.analysis.trial_partner`)."""
+    partner = analysis.trial_partner(config, trial_id, seed, adaptive)
     tr = simulate(config, models, partner=partner, seed=seed, variant=variant,
                   recording=recording, dropouts=dropouts)
     return tr, partner
@@ -333,18 +330,23 @@ def trial_traces(config: Config, models: LiftModels, trial_id: int, seed: int,
 
 def run_trial(config: Config, models: LiftModels, trial_id: int, seed: int) -> dict:
     """One uninstructed lift by subject ``trial_id % n_subjects`` with the ``gmr``, the
-    ``guarded``, ``ours`` and, on switching trials, the ``hmm`` controller (same person and
-    noise: common random numbers)."""
+    ``guarded``, ``ours`` and, on switching trials, the ``hmm`` controller, and (with
+    ``adaptive_partners``) ``gmr`` and ``ours`` with the same subject adapting to the robot
+    (same person, trial draws and noise: common random numbers)."""
     subject, behaviour = trial_plan(config, trial_id)
     out = {"subject": subject, "behaviour": behaviour}
     for v in ["gmr", "guarded", "ours"] + (["hmm"] if behaviour in SWITCHING else []):
         tr, partner = trial_traces(config, models, trial_id, seed, v)
         out[v] = assess(config, models, tr, partner)
     out["partner"] = partner.to_dict()
+    if config.adaptive_partners:
+        out["adaptive"] = {v: assess(config, models, *trial_traces(
+            config, models, trial_id, seed, v, adaptive=True)) for v in ("gmr", "ours")}
     return out
 
 
 BATCHES = {"trials": run_trial}
+pool, pool_markdown = report.pool, report.pool_markdown  # lfd-drake pool / report hooks
 
 
 # ------------------------------------------------------------------------------ run / eval
@@ -386,8 +388,11 @@ def evaluate(config: Config, models: LiftModels, ctx):
     """Sec. IV: ``ctx.n_trials`` uninstructed lifts by 13 subjects, plus guard and HMM."""
     outcomes = ctx.run(BATCHES["trials"], config, ctx.n_trials, batch="trials", models=models,
                        desc=NAME)
-    step_us = analysis.controller_step_us(models, config, controller_params(config, models, True))
-    metrics = analysis.summarize(config, models, outcomes, step_us)
+    params = controller_params(config, models, True)
+    ours = analysis.ours_law(config, models, controller_params(config, models, False))
+    metrics = analysis.summarize(config, models, outcomes,
+                                 analysis.controller_step_us(models, config, params),
+                                 analysis.controller_step_us(models, config, params, law=ours))
     figures = report.eval_figures(config, models, [o for o in outcomes if o.ok],
                                   Path(ctx.out_dir), trial_traces)
     return Report(metrics=metrics, markdown=markdown(config, metrics), figures=figures,

@@ -11,7 +11,13 @@ from lfd_drake.eval.stats import mcnemar_exact
 from lfd_drake.eval.timing import per_row_us
 from lfd_drake.learning.lifting import FOLLOWER, LEADER, AdmittanceLaw, AdmittanceParams, LiftModels
 from lfd_drake.learning.lifting.blend import UncertaintyAwareLaw, calibrate_trust
-from lfd_drake.partners.lift_partner import BEHAVIOURS, PartnerParams, sample_partner
+from lfd_drake.partners.lift_partner import (
+    BEHAVIOURS,
+    PartnerParams,
+    adaptive_partner,
+    sample_adaptation,
+    sample_partner,
+)
 from lfd_drake.seeds import rng
 
 #: Trials of the full protocol (the abrupt-stop trials are spread over their ids).
@@ -49,6 +55,20 @@ def subject_params(config, subject: int) -> PartnerParams:
     """Person-level parameters of test subject ``subject`` (same in all their trials), drawn
     by ``rng(population_seed, "subject", subject)``."""
     return sample_partner(rng(config.population_seed, "subject", subject))
+
+
+def trial_partner(config, trial_id: int, seed: int, adaptive: bool = False) -> PartnerParams:
+    """The subject of trial ``trial_id`` with this trial's draws (switch times...), drawn by
+    ``rng(seed, "partner_params")``; ``adaptive``: the same person and draws with the
+    subject's adaptation (:func:`~lfd_drake.partners.lift_partner.sample_adaptation` by
+    ``rng(population_seed, "adaptation", subject)``, a person-level trait like the rest)."""
+    subject, behaviour = trial_plan(config, trial_id)
+    p = sample_partner(rng(seed, "partner_params"), behaviour,
+                       base=subject_params(config, subject))
+    if adaptive:
+        p = adaptive_partner(p, sample_adaptation(rng(config.population_seed, "adaptation",
+                                                      subject)))
+    return p
 
 
 def count_switches(t, p_leader, xd, window_s: float = 0.2, hold_s: float = 0.25,
@@ -100,6 +120,7 @@ def assess(config, models: LiftModels, tr: dict, partner: PartnerParams) -> dict
     # differentiated twice would dominate it): the same signal as the demonstrated maximum.
     jerk_t = np.abs(jerk_of(tr["xd_true"], dt))
     jerk = float(jerk_t.max())
+    at_peak = int(np.argmax(jerk_t))
     peak_speed = float(xd.max())
     ratio = peak_speed / st["peak_speed"]
     dip = float(np.max(np.maximum.accumulate(x) - x))
@@ -119,6 +140,12 @@ def assess(config, models: LiftModels, tr: dict, partner: PartnerParams) -> dict
            "switches": count_switches(t, pl, xd), "fault_ticks": int(np.sum(tr["fault"] > 0)),
            "min_guard_alpha": float(np.min(tr["alpha"])),
            "guard_engaged": bool(np.min(tr["alpha"]) < 1.0),
+           "peak_jerk_t_s": float(t[at_peak]),
+           # the peak within 50 ms of a role change (or brake) of the partner taking effect
+           "peak_jerk_at_partner_switch": bool(any(
+               abs(t[at_peak] - (ts + partner.delay)) <= 0.05 for ts in partner.switch_times)),
+           # the blend weight / guard factor when the jerk peaked (1: the learned law alone)
+           "alpha_at_peak_jerk": float(np.min(tr["alpha"][max(0, at_peak - 4):at_peak + 1])),
            "guard_engage_events": int(np.sum(np.diff(np.r_[0.0, tr["guard_on"]]) > 0.5)),
            "real_time_factor": float(tr["real_time_factor"])}
     if partner.behaviour == "abrupt_stop":
@@ -188,7 +215,8 @@ def trust_calibration(config, models: LiftModels):
                            models.demo_stats["max_jerk"],
                            recover_tau=config.admittance.guard_release_s,
                            fall_tau=config.admittance.guard_tau,
-                           damping=config.admittance.guard_damping)
+                           damping=config.admittance.guard_damping,
+                           force_limit=config.max_force_N)
 
 
 def ours_law(config, models: LiftModels, params: AdmittanceParams) -> UncertaintyAwareLaw:
@@ -207,11 +235,21 @@ def controller_row(rs: list, variant: str) -> dict:
         if c:
             causes[c] = causes.get(c, 0) + 1
     switching = [r for r in rs if r["behaviour"] in SWITCHING]
+    jerky = [r[variant] for r in rs if r[variant]["failure_cause"] == "jerk"]
     return {"n_trials": len(rs), "n_success": len(succ),
             "success_rate": len(succ) / len(rs) if rs else float("nan"),
             "n_robot_follower_successes": n_follow,
             "follower_share_of_successes": n_follow / len(succ) if succ else float("nan"),
             "failures_by_cause": causes,
+            # jerk failures by where the peak came: within 50 ms of the partner's role
+            # change taking effect; else while the law blended (alpha < 1 within 20 ms
+            # before it); else with the learned law alone
+            "jerk_failures_at_partner_switch": sum(j["peak_jerk_at_partner_switch"]
+                                                   for j in jerky),
+            "jerk_failures_while_blending": sum(not j["peak_jerk_at_partner_switch"] and
+                                                j["alpha_at_peak_jerk"] < 1.0 for j in jerky),
+            "jerk_failures_learned_law": sum(not j["peak_jerk_at_partner_switch"] and
+                                             j["alpha_at_peak_jerk"] >= 1.0 for j in jerky),
             "n_switching_trials": len(switching),
             "n_success_switching": sum(r[variant]["success"] for r in switching),
             "switches_detected_in_successes": sum(r[variant]["switches"] > 0 for r in succ),
@@ -231,11 +269,23 @@ def paired_test(rs: list, a: str, b: str) -> dict:
             "success_difference": abs(diff)}
 
 
+def adaptive_summary(m: list) -> dict:
+    """``metrics.adaptive_partners``: the ``paper`` (eq. (4)) and ``ours`` rows of
+    :func:`controller_row` and their paired test on the trials run with adapting subjects,
+    beside the same trials' non-adapting rows (``*_non_adaptive_success_rate``)."""
+    rs = [{"behaviour": r["behaviour"], **r["adaptive"]} for r in m if "adaptive" in r]
+    same = [r for r in m if "adaptive" in r]
+    return {"paper": controller_row(rs, "gmr"), "ours": controller_row(rs, "ours"),
+            "paired": paired_test(rs, "ours", "gmr"),
+            "paper_non_adaptive_success_rate": _rate([r["gmr"]["success"] for r in same]),
+            "ours_non_adaptive_success_rate": _rate([r["ours"]["success"] for r in same])}
+
+
 def controller_step_us(models: LiftModels, config, params: AdmittanceParams,
-                       n: int = 2000) -> float:
-    """Mean wall time (µs) of one controller tick (:meth:`AdmittanceLaw.step`) on ``n``
-    demonstration samples, after 100 untimed ones."""
-    law = AdmittanceLaw(models.lifting_gmr(config.gmr_mode), params)
+                       n: int = 2000, law: AdmittanceLaw | None = None) -> float:
+    """Mean wall time (µs) of one controller tick (:meth:`AdmittanceLaw.step`, or ``law``'s)
+    on ``n`` demonstration samples, after 100 untimed ones."""
+    law = AdmittanceLaw(models.lifting_gmr(config.gmr_mode), params) if law is None else law
     data = np.concatenate(models.demos["leader"] + models.demos["follower"])
     data = data[np.linspace(0, len(data) - 1, n).astype(int)]
     state = [law.initial_state()]
@@ -248,7 +298,8 @@ def controller_step_us(models: LiftModels, config, params: AdmittanceParams,
     return per_row_us(tick, data)
 
 
-def summarize(config, models: LiftModels, outcomes, step_us: float) -> dict:
+def summarize(config, models: LiftModels, outcomes, step_us: float,
+              step_us_ours: float = float("nan")) -> dict:
     """``report.json``'s metrics from the trial outcomes of :func:`run_trial
     <lfd_drake.scenarios.collaborative_lifting.run_trial>` (see
     docs/scenarios/collaborative_lifting.md for every key)."""
@@ -341,7 +392,10 @@ def summarize(config, models: LiftModels, outcomes, step_us: float) -> dict:
                 "n_trials_blended": sum(r["ours"]["guard_engaged"] for r in m)},
             "paired": paired_test(m, "ours", "gmr"),
         },
+        **({"adaptive_partners": adaptive_summary(m)} if any("adaptive" in r for r in m)
+           else {}),
         "controller_step_us": step_us,
+        "controller_step_us_ours": step_us_ours,
         "real_time_factor_mean": _rate([r["gmr"]["real_time_factor"] for r in m]),
         "model": {k: v for k, v in models.demo_stats.items() if k != "teaching_partners"},
         "per_trial": [{"trial_id": o.trial_id, "seed": o.seed, "subject": o.metrics["subject"],

@@ -58,3 +58,4 @@ speed_ratio_range: [0.5, 1.6]   # success: peak speed / demonstrated peak speed
 max_dip_m: 0.03             # success: largest downward excursion
 dropout: [2.0, 2.15]        # force-sensor dropout of `run` (s)
 partner_height_m: 1.75      # drawn partner in recordings (no physics)
+adaptive_partners: true     # also the condition in which subjects adapt to the robot

@@ -159,7 +159,8 @@ def markdown(config, metrics: dict) -> str:
         f"{h['switches_detected_gmm']} | {h['switches_detected_hmm']} |",
         f"| successful lifts | {h['success_gmm']} | {h['success_hmm']} |", "",
         *_controllers_md(m),
-        f"Controller tick: {m['controller_step_us']:.1f} µs (period "
+        f"Controller tick: {m['controller_step_us']:.1f} µs (ours "
+        f"{m.get('controller_step_us_ours', float('nan')):.1f} µs; period "
         f"{config.control_dt_s * 1e6:.0f} µs); closed-loop real-time factor "
         f"{m['real_time_factor_mean']:.1f}.", ""])
 
@@ -196,4 +197,128 @@ def _controllers_md(m: dict) -> list[str]:
         f"{winner} wins by {t['success_difference']} lifts; only ours succeeded "
         f"in {t['ours_only_success']}, only the paper's in {t['gmr_only_success']} "
         f"(exact McNemar p = {t['mcnemar_p']:.3g}). The blend weight fell below 1 in "
-        f"{o['n_trials_blended']} trials.", ""]
+        f"{o['n_trials_blended']} trials. Jerk failures with the peak at the partner's "
+        f"role change / while blending / with the learned law alone: paper "
+        f"{_jerk_split(p)}, ours {_jerk_split(o)}.",
+        "", *_adaptive_md(m)]
+
+
+def _jerk_split(row: dict) -> str:
+    keys = ("jerk_failures_at_partner_switch", "jerk_failures_while_blending",
+            "jerk_failures_learned_law")
+    return " / ".join(str(row.get(k, 0)) for k in keys)
+
+
+def _adaptive_md(m: dict) -> list[str]:
+    """The condition in which the subjects adapt to the robot (both controllers, paired)."""
+    a = m.get("adaptive_partners")
+    if not a:
+        return []
+    p, o, t = a["paper"], a["ours"], a["paired"]
+    f = lambda v: "n/a" if v != v else f"{v:.0%}"  # noqa: E731 - nan-safe percentage
+    causes = lambda r: ", ".join(f"{k}: {v}" for k, v in sorted(  # noqa: E731
+        r["failures_by_cause"].items())) or "none"
+    winner = {"ours": "our controller", "gmr": "the paper's controller",
+              "tie": "neither controller (tie)"}[t["winner"]]
+    return [
+        "## Adaptive partners (the same subjects adapting to the robot)", "",
+        "| | paper eq. (4) | ours |", "|---|---|---|",
+        f"| successful lifts | {p['n_success']}/{p['n_trials']} ({f(p['success_rate'])}) | "
+        f"{o['n_success']}/{o['n_trials']} ({f(o['success_rate'])}) |",
+        f"| same trials, subjects not adapting | {f(a['paper_non_adaptive_success_rate'])} | "
+        f"{f(a['ours_non_adaptive_success_rate'])} |",
+        f"| robot follower among successes | {f(p['follower_share_of_successes'])} | "
+        f"{f(o['follower_share_of_successes'])} |",
+        f"| successes among switching trials (of {p['n_switching_trials']}) | "
+        f"{p['n_success_switching']} | {o['n_success_switching']} |",
+        f"| failures by cause | {causes(p)} | {causes(o)} |",
+        f"| jerk failures: partner's switch / blending / learned law | {_jerk_split(p)} | "
+        f"{_jerk_split(o)} |", "",
+        f"Paired over the same {t['n_pairs']} trials: {winner} wins by "
+        f"{t['success_difference']} lifts; only ours succeeded in {t['ours_only_success']}, "
+        f"only the paper's in {t['gmr_only_success']} (exact McNemar p = "
+        f"{t['mcnemar_p']:.3g}).", ""]
+
+
+def _seed_row(doc: dict, key: str) -> dict | None:
+    """One report's paper/ours comparison under ``metrics[key]`` (``controllers`` or
+    ``adaptive_partners``), or ``None`` when the report has none."""
+    c = doc.get("metrics", {}).get(key)
+    if not c or "paired" not in c:
+        return None
+    p, o, t = c["paper"], c["ours"], c["paired"]
+    return {"seed": doc.get("seed"), "n_trials": p["n_trials"], "paper_n_success": p["n_success"],
+            "ours_n_success": o["n_success"], "paper_success_rate": p["success_rate"],
+            "ours_success_rate": o["success_rate"],
+            "ours_follower_share_of_successes": o["follower_share_of_successes"],
+            "ours_only_success": t["ours_only_success"],
+            "paper_only_success": t["gmr_only_success"], "mcnemar_p": t["mcnemar_p"],
+            "winner": {"gmr": "paper"}.get(t["winner"], t["winner"]),
+            "success_difference": t["success_difference"],
+            "ours_abrupt_peak_force_N": o.get("abrupt_stop", {}).get("peak_force_N"),
+            "paper_abrupt_peak_force_N": doc["metrics"].get("abrupt_stop", {}).get(
+                "peak_force_N") if key == "controllers" else None}
+
+
+def pool(docs: list[dict]) -> dict:
+    """``lfd-drake pool`` hook: per seed, which controller won, by how much, and the exact
+    McNemar p, for the main population (``controllers``) and the adaptive partners; pooled
+    over the seeds: the summed successes and discordant pairs and their exact McNemar p
+    (the seeds' trials are independent pairs)."""
+    from lfd_drake.eval.stats import mcnemar_exact
+
+    out = {"seeds": [d.get("seed") for d in docs]}
+    for key in ("controllers", "adaptive_partners"):
+        rows = [r for r in (_seed_row(d, key) for d in docs) if r is not None]
+        if not rows:
+            continue
+        n = sum(r["n_trials"] for r in rows)
+        a, b = sum(r["ours_only_success"] for r in rows), sum(r["paper_only_success"]
+                                                               for r in rows)
+        out[key] = {"per_seed": rows, "pooled": {
+            "n_seeds": len(rows), "n_trials": n,
+            "paper_n_success": sum(r["paper_n_success"] for r in rows),
+            "ours_n_success": sum(r["ours_n_success"] for r in rows),
+            "paper_success_rate": sum(r["paper_n_success"] for r in rows) / n,
+            "ours_success_rate": sum(r["ours_n_success"] for r in rows) / n,
+            "ours_only_success": a, "paper_only_success": b,
+            "mcnemar_p": mcnemar_exact(a, b),
+            "seeds_won_by_ours": sum(r["winner"] == "ours" for r in rows),
+            "seeds_won_by_paper": sum(r["winner"] == "paper" for r in rows)}}
+    return out
+
+
+def pool_markdown(res: dict) -> str:
+    """The pooled comparison (``pool``'s result) as markdown tables."""
+    f = lambda v: "n/a" if v is None or v != v else f"{v:.0%}"  # noqa: E731
+    g = lambda v: "n/a" if v is None or v != v else f"{v:.1f}"  # noqa: E731
+    lines = []
+    for key, title in (("controllers", "Subjects not adapting"),
+                       ("adaptive_partners", "Adaptive partners")):
+        c = res.get(key)
+        if not c:
+            continue
+        ab = key == "controllers"  # the abrupt-stop force is measured for the main population
+        lines += [f"### {title}: the paper's eq. (4) beside ours, per seed", "",
+                  "| seed | trials | paper | ours | ours − paper | only ours / only paper | "
+                  "McNemar p | winner |" + (" abrupt stop peak force paper / ours (N) |"
+                                           if ab else ""),
+                  "|---|---|---|---|---|---|---|---|" + ("---|" if ab else "")]
+        for r in c["per_seed"]:
+            lines.append(
+                f"| {r['seed']} | {r['n_trials']} | {r['paper_n_success']} "
+                f"({f(r['paper_success_rate'])}) | {r['ours_n_success']} "
+                f"({f(r['ours_success_rate'])}) | {r['ours_n_success'] - r['paper_n_success']:+d}"
+                f" | {r['ours_only_success']} / {r['paper_only_success']} | "
+                f"{r['mcnemar_p']:.3g} | {r['winner']} |" + (
+                    f" {g(r['paper_abrupt_peak_force_N'])} / "
+                    f"{g(r['ours_abrupt_peak_force_N'])} |" if ab else ""))
+        p = c["pooled"]
+        lines += [f"| all {p['n_seeds']} | {p['n_trials']} | {p['paper_n_success']} "
+                  f"({f(p['paper_success_rate'])}) | {p['ours_n_success']} "
+                  f"({f(p['ours_success_rate'])}) | "
+                  f"{p['ours_n_success'] - p['paper_n_success']:+d} | "
+                  f"{p['ours_only_success']} / {p['paper_only_success']} | "
+                  f"{p['mcnemar_p']:.3g} | ours {p['seeds_won_by_ours']}, paper "
+                  f"{p['seeds_won_by_paper']} |" + (" |" if ab else ""), ""]
+    return "\n".join(lines) or "No paired comparison in these reports."

@@ -117,7 +117,96 @@ def test_calibration_from_demonstrations():
     assert c.damping == pytest.approx(42.0) and c.var_out == pytest.approx(4 * c.var_in)
     var = np.array([model.query(*r)["xd_var"] for r in np.concatenate(lead + fol)])
     assert np.mean(var <= c.var_in) == pytest.approx(0.995, abs=0.003)
+    f_d = np.abs(np.concatenate(lead + fol)[:, 2]).max()
+    assert c.force_peak == f_d and c.force_width == f_d  # no task limit: the width is F_d
+    c30 = calibrate_trust(model, {"leader": lead, "follower": fol}, -12.0, 0.0, 5.0,
+                          force_limit=30.0)
+    assert c30.force_width == pytest.approx(30.0 - f_d)
     with pytest.raises(ValueError):
         _cal(var_in=0.1, var_out=0.05)
     with pytest.raises(TypeError):
         UncertaintyAwareLaw(model, AdmittanceParams(), calibration=None)
+
+
+@pytest.mark.parametrize("mode", ["mixed", "input", "joint"])
+def test_tick_var_is_tick_bit_for_bit_plus_the_query_variance(mode):
+    """The fast path of the variant: tick's four values unchanged (same operations), and
+    the conditional variance equal to query's (law of total variance) to round-off."""
+    rng = np.random.default_rng(7)
+    k = 5
+    gmr = GMR.from_params(np.full(k, 1 / k), rng.normal(size=(k, 3)),
+                          [np.eye(3) * 0.3 + 0.05 for _ in range(k)],
+                          component_source=[0, 0, 0, 1, 1])
+    model = LiftingGMR(gmr, mode=mode)
+    for xi in rng.normal(size=(300, 3)) * 1.5:
+        t, tv, q = model.tick(*xi), model.tick_var(*xi), model.query(*xi)
+        assert tv[:4] == t
+        assert tv[4] == pytest.approx(q["xd_var"], rel=1e-9, abs=1e-15)
+
+
+def test_law_uses_the_fast_variance_path_and_stays_identical_to_the_query_path():
+    """The law with tick_var gives the same commands as the same law computing the variance
+    with query: bit for bit where the variance is outside the blending band (w_s is 0 or 1
+    either way), to round-off inside it."""
+
+    class QueryPath(UncertaintyAwareLaw):
+        def step(self, state, x, xd, f):
+            real = self.model.tick_var
+
+            def slow(x, xd, f):
+                return (*self.model.tick(x, xd, f), self.model.query(x, xd, f)["xd_var"])
+
+            self.model.tick_var = slow
+            try:
+                return super().step(state, x, xd, f)
+            finally:
+                self.model.tick_var = real
+
+    p = AdmittanceParams(kp=4.0, kv=12.0, dt=0.005, max_accel=3.0)
+    fast = UncertaintyAwareLaw(_model(), p, _cal(var_in=1e-6, var_out=0.0101))
+    slow = QueryPath(_model(), p, _cal(var_in=1e-6, var_out=0.0101))
+    rng = np.random.default_rng(4)
+    sf, ss = fast.initial_state(), slow.initial_state()
+    for _ in range(300):
+        x, xd, f = 0.9 + 0.05 * rng.normal(), 0.2 + 0.05 * rng.normal(), 8 * rng.normal()
+        sf, ss = fast.step(sf, x, xd, f), slow.step(ss, x, xd, f)
+        np.testing.assert_allclose(sf, ss, rtol=1e-9, atol=1e-12)
+    # both components share var = 0.01 - cov: outside the band everywhere but a thin shell
+    fast2 = UncertaintyAwareLaw(_model(), p, _cal())  # var_in 0.02 > every variance here
+    slow2 = QueryPath(_model(), p, _cal())
+    sf, ss = fast2.initial_state(), slow2.initial_state()
+    for _ in range(300):
+        x, xd, f = 0.9 + 0.05 * rng.normal(), 0.2 + 0.05 * rng.normal(), 8 * rng.normal()
+        sf, ss = fast2.step(sf, x, xd, f), slow2.step(ss, x, xd, f)
+        assert np.array_equal(sf, ss)
+
+
+def test_hand_over_is_jerk_bounded_below_the_demonstrated_force():
+    """While |F| <= F_d the weight moves by at most J dt / |P| per tick (P the passive
+    target), so the passive term's ramp adds at most J dt to the command per tick."""
+    model = _model()
+    p = AdmittanceParams(kp=4.0, kv=12.0, dt=0.005, max_accel=100.0)
+    c = _cal(max_jerk=10.0, force_peak=40.0)
+    law = UncertaintyAwareLaw(model, p, c)
+    s = law.initial_state()
+    ws = [1.0]
+    for _ in range(20):
+        s = law.step(s, 1.6, -0.3, 30.0)  # far out of the data, |F| = 30 N < F_d
+        ws.append(s[GUARD_ALPHA])
+    passive = 12.0 * (30.0 / 60.0 + 0.3)  # 9.6 m/s^2
+    steps = -np.diff(ws)
+    assert np.allclose(steps, 10.0 * 0.005 / passive)  # J dt / |P|, below dt / tau_f
+    assert np.all(steps * passive <= 10.0 * 0.005 + 1e-12)
+
+
+def test_hand_over_opens_with_the_force_beyond_the_demonstrated_peak():
+    """Beyond F_d the bound grows linearly with the excess, reaching the weight's own rate
+    dt / tau_f at |F| = 2 F_d."""
+    model = _model()
+    p = AdmittanceParams(kp=4.0, kv=12.0, dt=0.005, max_accel=100.0)
+    law = UncertaintyAwareLaw(model, p, _cal(max_jerk=10.0, force_peak=20.0))
+    s = law.step(law.initial_state(), 1.6, -0.3, 30.0)  # excess 0.5
+    passive = 12.0 * (30.0 / 60.0 + 0.3)
+    assert 1.0 - s[GUARD_ALPHA] == pytest.approx(10.0 * 0.005 / passive + 0.5 * 0.05)
+    s = law.step(law.initial_state(), 1.6, -0.3, 45.0)  # excess > 1: the full rate
+    assert 1.0 - s[GUARD_ALPHA] == pytest.approx(0.005 / 0.1)

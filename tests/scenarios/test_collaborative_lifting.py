@@ -57,6 +57,13 @@ def test_quick_evaluation_metrics(quick_models, tmp_path):
     # no loss on the abrupt stop: ours pushes against the brake no harder than eq. (4)
     assert c["ours"]["abrupt_stop"]["peak_force_N"] <= a["peak_force_N"] + 1e-9
     assert "The paper's controller beside ours" in rep.markdown
+    # the adaptive-partner condition: both controllers on the same trials, paired
+    ad = m["adaptive_partners"]
+    for v in ("paper", "ours"):
+        assert 0.0 <= ad[v]["success_rate"] <= 1.0 and ad[v]["n_trials"] == m["n_trials"]
+    assert ad["paired"]["n_pairs"] == m["n_trials"]
+    assert "Adaptive partners" in rep.markdown
+    assert m["controller_step_us_ours"] < 5000.0
     for fig in rep.figures:
         assert (tmp_path / fig).is_file()
 
@@ -283,3 +290,31 @@ def test_controller_params_fill_the_taught_calibration(quick_models):
     off = cl.controller_params(dataclasses.replace(cfg, guard_goal_hold=False,
                                                    guard_cusum=False), models, guard=False)
     assert not off.guard and off.guard_goal_x is None and off.guard_engage_nats == 0.0
+
+
+def test_pool_hook_per_seed_winner_and_pooled_mcnemar():
+    """``pool``: per seed the winner, the difference and the exact McNemar p; pooled, the
+    summed discordant pairs (hand-made reports)."""
+    from lfd_drake.eval.stats import mcnemar_exact
+    from lfd_drake.scenarios import collaborative_lifting as cl
+
+    def doc(seed, paper, ours, only_o, only_p):
+        row = lambda k: {"n_trials": 10, "n_success": k, "success_rate": k / 10,  # noqa: E731
+                         "follower_share_of_successes": 0.5}
+        c = {"paper": row(paper), "ours": {**row(ours), "abrupt_stop": {"peak_force_N": 20.0}},
+             "paired": {"ours_only_success": only_o, "gmr_only_success": only_p,
+                        "mcnemar_p": mcnemar_exact(only_o, only_p),
+                        "winner": "ours" if ours > paper else ("gmr" if paper > ours else "tie"),
+                        "success_difference": abs(ours - paper)}}
+        return {"seed": seed, "metrics": {"controllers": c, "abrupt_stop": {"peak_force_N": 70.0}}}
+
+    res = cl.pool([doc(0, 4, 8, 5, 1), doc(1, 6, 5, 1, 2)])
+    rows = res["controllers"]["per_seed"]
+    assert [r["winner"] for r in rows] == ["ours", "paper"]
+    assert rows[0]["success_difference"] == 4 and rows[0]["mcnemar_p"] == mcnemar_exact(5, 1)
+    p = res["controllers"]["pooled"]
+    assert (p["ours_only_success"], p["paper_only_success"]) == (6, 3)
+    assert p["mcnemar_p"] == mcnemar_exact(6, 3) and p["ours_success_rate"] == 13 / 20
+    assert "adaptive_partners" not in res
+    md = cl.pool_markdown(res)
+    assert "| 0 | 10 | 4 (40%) | 8 (80%) | +4 | 5 / 1 |" in md

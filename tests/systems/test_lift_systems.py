@@ -332,6 +332,9 @@ def test_controller_system_runs_the_uncertainty_aware_law_through_its_ports():
         ctx.SetDiscreteState(i, new.get_vector(i).CopyToVector())
     want = law.step(law.initial_state(), 1.6, -0.3, 30.0)
     np.testing.assert_array_equal(sys_.GetOutputPort("law_state").Eval(ctx), want)
-    assert sys_.GetOutputPort("guard_alpha").Eval(ctx)[0] == pytest.approx(0.95)
+    # the weight falls by the hand-over's jerk bound J dt / |P| (P = kv (F / B_c - xd))
+    passive = 12.0 * (30.0 / 60.0 + 0.3)
+    assert sys_.GetOutputPort("guard_alpha").Eval(ctx)[0] == pytest.approx(
+        1.0 - 10.0 * 0.005 / passive)
     with pytest.raises(TypeError):
         GMRAdmittanceController(model, AdmittanceParams(dt=0.01), law=law)

@@ -12,10 +12,13 @@ how much the learned targets are trusted by a continuous weight ``w in [0, 1]``:
     w_l = smoothstep((l - (l_in - l_w)) / l_w)             1 for l >= l_in, 0 for l <= l_in - l_w
     w_s = smoothstep((s2_out - s^2) / (s2_out - s2_in))    1 for s^2 <= s2_in, 0 for s^2 >= s2_out
     w_raw = w_l * w_s
-    w_t = w_(t-1) + clip(w_raw - w_(t-1), -dt / tau_f, dt / tau)   rate-limited both ways
+    P = kv (F / B_c - xd)                                  passive, damped follower
+    u = clip((|F| - F_d) / (F_max - F_d), 0, 1)            force beyond the demonstrated
+    r = J dt / |P| + u dt / tau_f                          the hand-over's rate bound
+    w_t = w_(t-1) + clip(w_raw - w_(t-1), -min(dt / tau_f, r), min(dt / tau, r))
     a_L = w [kp (x_hat - x) + kv (xd_hat - xd)]            learned part of eq. (4)
     |a_L,t - a_L,(t-1)| <= J dt     while w < 1            jerk-bounded learned command
-    a_P = (1 - w) kv (F / B_c - xd)                        passive, damped follower
+    a_P = (1 - w) P
     xdd* = clip(a_L + a_P)                                 (= eq. (4) for w = 1)
 
 where ``smoothstep(u) = 3u^2 - 2u^3`` on ``[0, 1]`` (clamped). There is no latch: the
@@ -28,9 +31,12 @@ never saw), ``l_w`` the held-out CUSUM engage level (the largest accumulated def
 held-out lift reaches: a deficit of that size in one tick is beyond every held-out lift);
 ``s2_in`` the ``variance_quantile`` of ``s^2`` over the demonstration samples and
 ``s2_out = variance_ratio * s2_in``; ``B_c`` the least-squares damping ``F = B_c xd`` of the
-demonstrations in which the robot followed (how the teacher's follower responded);
-``J`` the largest demonstrated jerk; ``tau_f`` the guard's blend time constant (how fast
-the hand-over to the follower may be) and ``tau`` the guard's release time (how long the
+demonstrations in which the robot followed (how the teacher's follower responded; the
+lifting scenario passes the guard's damping instead, see
+docs/scenarios/collaborative_lifting.md); ``J`` the largest demonstrated jerk; ``F_d`` the
+largest demonstrated ``|F|`` and ``F_max`` the task's force limit (the success
+definition's, not a tuned value); ``tau_f`` the guard's blend time constant (how fast the
+hand-over to the follower may be) and ``tau`` the guard's release time (how long the
 evidence must last before the learned law is trusted again). The fall is rate-limited
 too: an instant fall lets the sensor noise in ``l`` (a few nats per tick near the
 threshold) switch the passive term on and off, and each switch is a jerk
@@ -40,6 +46,8 @@ Where the sample is in the data (``l >= l_in`` and ``s^2 <= s2_in``, and the wei
 recovered) the command is *bit-identical* to eq. (4) as published (the same float
 operations in the same order as :class:`~lfd_drake.learning.lifting.admittance.AdmittanceLaw`
 without the guard); far outside it the law is the passive follower ``xd -> F / B_c``.
+Per tick the law calls :meth:`~lfd_drake.learning.lifting.roles.LiftingGMR.tick_var` (the
+paper's per-tick path plus the variance, one mat-vec), not the dict-returning ``query``.
 The weight is stored in the ``GUARD_ALPHA`` entry of the state (same layout as the paper's
 law, so logging and the Drake system are shared); ``GUARD_ON`` holds ``1 - w_raw`` (how far
 out of the data the current sample is), ``GUARD_COUNT`` the last learned part ``a_L``.
@@ -47,7 +55,18 @@ out of the data the current sample is), ``GUARD_COUNT`` the last learned part ``
 Only the learned part is jerk-bounded: a rate limit on the whole command (the passive
 follower included) adds phase lag to the follower's loop and, measured, makes it
 oscillate against a partner who brakes stiffly (the abrupt stop: a limit cycle of
-+-90 N).
++-90 N). The passive term's *weight* is bounded instead (``r``): the hand-over itself
+changes ``a_P`` by ``|dw| |P|`` per tick, which at the weight's own rate ``dt / tau_f``
+and a follower target ~4 m/s^2 away was the jerk of most failed lifts (measured at seed 0:
+~40 m/s^3 ramps while the beam was still moving up, against a limit of 3 J = 37 m/s^3);
+with ``|dw| |P| <= J dt`` the hand-over adds at most the largest demonstrated jerk, while
+the passive term still reacts to ``F`` at once (no lag in the follower's loop). Where the
+wrist force exceeds the largest demonstrated one ``F_d`` the interaction is beyond
+anything the teacher did -- a partner braking against the robot -- and limiting the force
+matters more than the smoothness: the bound opens linearly with the excess, to the
+weight's own rate ``dt / tau_f`` at the task's force limit ``F_max`` (measured at seed 0:
+with the jerk bound alone the abrupt stop's peak force rose from 25 N to ~45 N; with the
+opening it is ~26 N).
 
 Nothing here imports pydrake.
 """
@@ -101,6 +120,9 @@ class TrustCalibration:
         max_jerk: ``J``, the command's jerk bound while ``w < 1`` (m/s^3, > 0).
         recover_tau: ``tau`` (s, > 0): the weight rises by at most ``dt / tau`` per tick.
         fall_tau: ``tau_f`` (s, > 0): the weight falls by at most ``dt / tau_f`` per tick.
+        force_peak: ``F_d`` (N, > 0; ``inf``: the hand-over is always jerk-bounded).
+        force_width: ``F_max - F_d`` (N, > 0; ``nan``: ``F_d``), the excess at which the
+            bound reaches the full rate.
     """
 
     loglik_in: float
@@ -111,6 +133,8 @@ class TrustCalibration:
     max_jerk: float
     recover_tau: float
     fall_tau: float = 0.1
+    force_peak: float = float("inf")
+    force_width: float = float("nan")
 
     def __post_init__(self):
         for name in ("loglik_in", "loglik_width", "var_in", "var_out", "damping",
@@ -118,9 +142,13 @@ class TrustCalibration:
             if not np.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
         if min(self.loglik_width, self.damping, self.max_jerk, self.recover_tau,
-               self.fall_tau) <= 0:
-            raise ValueError("loglik_width, damping, max_jerk, recover_tau and fall_tau must "
-                             "be > 0")
+               self.fall_tau, self.force_peak) <= 0:
+            raise ValueError("loglik_width, damping, max_jerk, recover_tau, fall_tau and "
+                             "force_peak must be > 0")
+        if np.isnan(self.force_width):
+            object.__setattr__(self, "force_width", self.force_peak)
+        if not self.force_width > 0:
+            raise ValueError(f"force_width must be > 0, got {self.force_width!r}")
         if not 0.0 <= self.var_in < self.var_out:
             raise ValueError(f"need 0 <= var_in < var_out, got {self.var_in}, {self.var_out}")
 
@@ -144,7 +172,8 @@ def calibrate_trust(model: LiftingGMR, demos: dict, guard_threshold: float,
                     fall_tau: float = 0.1,
                     variance_quantile: float = 0.995, variance_ratio: float = 4.0,
                     min_width_nats: float = 1.0,
-                    damping: float | None = None) -> TrustCalibration:
+                    damping: float | None = None,
+                    force_limit: float | None = None) -> TrustCalibration:
     """The trust weight's parameters from the demonstrations and the held-out calibration.
 
     Args:
@@ -162,12 +191,15 @@ def calibrate_trust(model: LiftingGMR, demos: dict, guard_threshold: float,
             rule, not a zero width).
         damping: ``B_c``; ``None``: :func:`follower_damping` of the follower
             demonstrations.
+        force_limit: ``F_max``, the task's force limit (``None``: ``2 F_d``); ``F_d`` is the
+            largest ``|F|`` of the demonstrations.
     """
     every = [np.asarray(a, dtype=float) for a in demos["leader"] + demos["follower"]]
     data = np.concatenate(every)
-    var = np.array([model.query(*row)["xd_var"] for row in data])
+    var = np.array([model.tick_var(*row)[4] for row in data])
     s2_in = float(np.quantile(var, variance_quantile))
     s2_in = max(s2_in, 1e-12)
+    force_peak = float(np.max(np.abs(data[:, F])))
     damping = follower_damping(demos["follower"]) if damping is None else float(damping)
     if not damping > 0:
         raise ValueError(f"the follower demonstrations give a non-positive damping {damping}")
@@ -175,7 +207,9 @@ def calibrate_trust(model: LiftingGMR, demos: dict, guard_threshold: float,
                             loglik_width=max(float(guard_engage_nats), min_width_nats),
                             var_in=s2_in, var_out=variance_ratio * s2_in, damping=damping,
                             max_jerk=float(max_jerk), recover_tau=float(recover_tau),
-                            fall_tau=float(fall_tau))
+                            fall_tau=float(fall_tau), force_peak=max(force_peak, 1e-9),
+                            force_width=max(1.0, force_limit - force_peak)
+                            if force_limit is not None else float("nan"))
 
 
 def trust_weight(cal: TrustCalibration, loglik: float, xd_var: float) -> float:
@@ -216,11 +250,19 @@ class UncertaintyAwareLaw(AdmittanceLaw):
         s, good = begin_tick(state, self.size, x, xd, f, p.fault_hold_ticks, self._decay)
         if not good:
             return s
-        xd_hat, x_hat, p_leader, ll = self.model.tick(x, xd, f)
-        var = self.model.query(x, xd, f)["xd_var"]
+        xd_hat, x_hat, p_leader, ll, var = self.model.tick_var(x, xd, f)
         w_raw = trust_weight(c, ll, var)
         prev_w = s[GUARD_ALPHA]
-        w = _clip(w_raw, prev_w - self._fall, prev_w + self._rise)
+        passive_target = p.kv * (f / c.damping - xd)
+        if w_raw != prev_w:
+            bound = abs(passive_target)
+            bound = self._jerk_step / bound if bound > 0.0 else np.inf
+            if abs(f) > c.force_peak:  # beyond the demonstrated force: open the bound
+                excess = (abs(f) - c.force_peak) / c.force_width
+                bound += self._fall * (excess if excess < 1.0 else 1.0)
+            w = _clip(w_raw, prev_w - min(self._fall, bound), prev_w + min(self._rise, bound))
+        else:
+            w = w_raw
         if w > 1.0:
             w = 1.0
         s[P_LEADER] = p_leader
@@ -235,7 +277,7 @@ class UncertaintyAwareLaw(AdmittanceLaw):
             raw = w * (p.kp * (x_hat - x) + p.kv * (xd_hat - xd))
             prev = s[GUARD_COUNT]
             learned = _clip(raw, prev - self._jerk_step, prev + self._jerk_step)
-            passive = (1.0 - w) * p.kv * (f / c.damping - xd)
+            passive = (1.0 - w) * passive_target
             acc = _clip(learned + passive, -p.max_accel, p.max_accel)
         s[GUARD_COUNT] = learned
         s[XDD_STAR] = acc

@@ -172,6 +172,36 @@ class LiftingGMR:
                 x_hat = float(ep @ mp) / tot_p
         return xd_hat, x_hat, p_leader, ll
 
+    def tick_var(self, x: float, xd: float, f: float) -> tuple:
+        """:meth:`tick` (GMR weights, no HMM) plus the velocity regression's conditional
+        variance: ``(xd_hat, x_hat, p_leader, log_lik, xd_var)``.
+
+        The first four values are :meth:`tick`'s, bit for bit (the same operations in the
+        same order); ``xd_var = sum_k h_k (s^v_k + m_k^2) - xd_hat^2`` (law of total
+        variance, clamped at 0) is :meth:`query`'s ``xd_var`` to round-off, from the tick's
+        own weights and component means (one mat-vec for everything instead of
+        :meth:`query`'s separate density evaluations).
+        """
+        out = self.terms(x, xd, f)
+        sj, sv, sp, smv, smp = self._sl
+        e, tot, ll = shifted_exp(out[sj])
+        p_leader = float(self.leader_mask @ e) / tot
+        mv, mp = out[smv], out[smp]
+        if self.mode == "joint":
+            ev, tot_v = e, tot
+            xd_hat = float(e @ mv) / tot
+            x_hat = float(e @ mp) / tot
+        else:
+            ev, tot_v, _ = shifted_exp(out[sv])
+            xd_hat = float(ev @ mv) / tot_v
+            if self.mode == "mixed":
+                x_hat = float(e @ mp) / tot
+            else:
+                ep, tot_p, _ = shifted_exp(out[sp])
+                x_hat = float(ep @ mp) / tot_p
+        var = float(ev @ (self._vvar + mv * mv)) / tot_v - xd_hat * xd_hat
+        return xd_hat, x_hat, p_leader, ll, (var if var > 0.0 else 0.0)
+
     # ----------------------------------------------------------------- pieces
     def joint_log_terms(self, xi) -> np.ndarray:
         """``log pi_k + log N(xi; mu_k, S_k)`` for every component, ``(K,)``."""

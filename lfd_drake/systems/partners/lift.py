@@ -19,7 +19,7 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from lfd_drake.partners.lift_partner import PartnerParams, partner_force
+from lfd_drake.partners.lift_partner import PartnerParams, initial_memory, partner_force
 from lfd_drake.partners.trajectories import min_jerk_scalar
 from lfd_drake.systems.rng_state import GeneratorState
 
@@ -83,7 +83,7 @@ class LiftPartner(LeafSystem):
         self._rng = self.DeclareDiscreteState(GeneratorState.pack(rng))
         self._in = self.DeclareVectorInputPort("rig_state", 2)
         self._force = self.DeclareDiscreteState(1)
-        self._memory = self.DeclareDiscreteState(np.array([-1.0, np.nan, np.nan]))
+        self._memory = self.DeclareDiscreteState(initial_memory())
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self._zero3 = np.zeros(3)
         self.DeclareAbstractOutputPort(
