@@ -15,7 +15,9 @@ and runs ``mutmut run --max-children 1`` there (one process: the machine is shar
 repository itself is never touched, so no ``mutants/`` directory appears in the work tree.
 Afterwards it prints per-status counts; ``--list`` prints every surviving mutant's diff
 (``mutmut show``); ``--survivors`` reruns only the last run's survivors after tests were
-added. Without explicit test files the module's default test files below are used.
+added (against the scratch copy of ``lfd_drake/`` of that run: after a change of the source,
+run the full command again). Without explicit test files the module's default test files
+below are used.
 
 Requires the ``mutation`` extra: ``pip install -e '.[mutation]'``.
 """
@@ -40,9 +42,13 @@ DEFAULT_TESTS: dict[str, list[str]] = {
     "lfd_drake/learning/hmm/gmra.py": ["tests/learning/test_gmra.py"],
     "lfd_drake/learning/pahmm/decision.py": ["tests/learning/test_pahmm_decision.py"],
     "lfd_drake/learning/pahmm/scorers.py": ["tests/learning/test_pahmm_scorers.py"],
-    "lfd_drake/learning/lifting/admittance.py": ["tests/learning/test_lifting_admittance.py"],
+    "lfd_drake/learning/lifting/admittance.py": ["tests/learning/test_lifting_admittance.py",
+                                                 "tests/learning/test_mutation_admittance_guard.py"],
     "lfd_drake/learning/filters.py": ["tests/learning/test_container_features.py"],
     "lfd_drake/learning/gp/envelope.py": ["tests/learning/test_gp_envelope.py"],
+    "lfd_drake/learning/gp/adaptation.py": ["tests/learning/test_gp_adaptation.py"],
+    "lfd_drake/learning/primitives/attractor.py": ["tests/learning/test_primitives_attractor.py",
+                                                   "tests/learning/test_primitives_adapt_start.py"],
 }
 SHARED_TEST_FILES = ["tests/conftest.py", "tests/helpers.py"]
 
