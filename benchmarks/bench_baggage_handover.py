@@ -5,8 +5,9 @@
 Against baselines measured in the same run:
 
 * IK blender tick (blend mode: retarget, eq. (6)-(7), one SNOPT ``InverseKinematics``
-  solve seeded from theta) and the warm-started IK solve alone -- against the same IK
-  cold-started from q = 0 with IPOPT, and the 33 ms tracker period;
+  solve seeded from theta, on the program built once) and the IK solve alone -- against
+  the uncached path (a new program built for every solve: the tick and the solve), the
+  same IK cold-started from q = 0 with IPOPT, and the 33 ms tracker period;
 * sequencer step and reactive-user step (pure numpy) -- against the PaHMM recogniser's
   step on the same tick rate (the loop's other 30 Hz learner);
 * grasp decision (geometric test on the plant context) -- against reading the plant's
@@ -46,7 +47,7 @@ def main(argv=None) -> int:
     from lfd_drake.learning.handover import Sequencer, SequencerInput, baxter_key_pose_retarget
     from lfd_drake.partners.handover_user import HandoverUser
     from lfd_drake.partners.performers import BAXTER_REACH, Performer
-    from lfd_drake.systems.controllers.ik_blender import IKBlender
+    from lfd_drake.systems.controllers.ik_blender import IKBlender, solve_arm_ik_fresh
     from lfd_drake.systems.stations.handover import MakeHandoverStation
 
     sc = importlib.import_module("lfd_drake.scenarios.baggage_handover")
@@ -61,6 +62,13 @@ def main(argv=None) -> int:
         target = bl.pad_position(BAXTER_REACH) + [0.05, 0.03, 0.02]
         ik_warm = per_call_us(lambda: bl.solve_ik(target, BAXTER_REACH), n=n, warmup=2)
         plant = bl._ik_plant
+
+        class _Fresh:  # the uncached path: a new program per solve
+            @staticmethod
+            def solve(t, seed):
+                return solve_arm_ik_fresh(plant, bl._pad, bl._ik_right, t, seed)
+
+        ik_fresh = per_call_us(lambda: _Fresh.solve(target, BAXTER_REACH), n=n, warmup=2)
 
         def cold_ipopt():
             ik = InverseKinematics(plant)
@@ -83,8 +91,15 @@ def main(argv=None) -> int:
         bl.GetInputPort("user_skeleton").FixValue(ctx, skel)
         scratch = ctx.Clone()
         tick = per_call_us(lambda: bl._update(ctx, scratch.get_mutable_state()), n=n, warmup=2)
+        cached = bl._arm_ik
+        bl._arm_ik = _Fresh  # benchmark only: swap in the uncached path
+        tick_fresh = per_call_us(lambda: bl._update(ctx, scratch.get_mutable_state()), n=n,
+                                 warmup=2)
+        bl._arm_ik = cached
         rows += [("IK blender tick (blend mode, SNOPT IK)", tick),
+                 ("  baseline: tick, new IK program per solve", tick_fresh),
                  ("  IK solve, seeded from theta (SNOPT)", ik_warm),
+                 ("  baseline: new IK program per solve", ik_fresh),
                  ("  baseline: IK cold from q = 0 (IPOPT)", ik_cold)]
         seq = Sequencer()
         k = iter(range(10**9))
@@ -149,6 +164,8 @@ def main(argv=None) -> int:
         print(f"  {label:44s} {us:10.1f} us")
     print(f"  IK warm (SNOPT) vs cold (IPOPT): {ik_cold / ik_warm:.1f}x faster; blender tick "
           f"uses {100 * tick / (1e6 / 30):.1f} % of the tracker period")
+    print(f"  program built once vs per solve: solve {ik_fresh / ik_warm:.2f}x, tick "
+          f"{tick_fresh / tick:.2f}x faster")
     print(f"real-time factor: closed loop {loop_rtf:.2f}x, station alone {station_rtf:.2f}x "
           f"(the controllers cost {100 * (1 - loop_rtf / station_rtf):.0f} % of the speed)")
     return 0

@@ -320,7 +320,7 @@ def evaluate(config: Config, models: Models, ctx):
             ablation[key] = [o.metrics for o in res if o.ok]
     robust = {}
     if config.robustness:
-        n = min(config.ablation_trials, ctx.n_trials)
+        n = min(config.robustness_trials, ctx.n_trials)
         res = ctx.run(BATCHES["pahmm"], dataclasses.replace(
             config, noise_scale=2.0 * config.noise_scale), n, batch="pahmm", models=models,
             desc=f"{NAME} noise x2")

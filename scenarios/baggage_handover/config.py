@@ -35,7 +35,9 @@ class Config:
         ablations: Run the blender ablations (w = 0, w = 1, D sweep) with PaHMM.
         D_sweep: Values of D of the ablation.
         ablation_trials: Trials per ablation row (participants x locations in order).
-        robustness: Run the robustness rows (doubled noise, user 0.3 m outside).
+        robustness: Run the robustness rows (doubled tracker noise, user 0.3 m outside
+            the demonstrated locations), PaHMM.
+        robustness_trials: Trials per robustness row (participants x locations in order).
     """
 
     n_states: int = 20
@@ -63,6 +65,7 @@ class Config:
     D_sweep: list[float] = field(default_factory=lambda: [0.1, 0.6])
     ablation_trials: int = 15
     robustness: bool = False
+    robustness_trials: int = 15
 
     @classmethod
     def quick(cls) -> "Config":

@@ -27,4 +27,5 @@ ablations: true
 D_sweep: [0.1, 0.6]
 ablation_trials: 15
 robustness: false
+robustness_trials: 15
 

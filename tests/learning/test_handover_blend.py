@@ -80,12 +80,27 @@ def test_sequencer_refuses_give_before_take_and_counts_once():
     assert seq.state["start"]["take"] == pytest.approx(2.1)
 
 
+def test_a_failed_grasp_backs_off_to_the_pregrasp_point():
+    seq = Sequencer(confirm_ticks=1, grasp_timeout_s=0.3)
+    t = iter(np.arange(0, 100, 0.1))
+    step = lambda **kw: seq.step(SequencerInput(t=next(t), **kw))  # noqa: E731
+    step(behaviour="take")
+    step(w=0.5)
+    step(at_target=True)
+    assert step(at_target=True).phase == "take_grasp"
+    phases = [step(at_target=True).phase for _ in range(4)]  # closed on air: no hold
+    assert "take_pregrasp" in phases
+
+
 def test_sequencer_full_task_order():
     seq = Sequencer(confirm_ticks=1, scan_duration_s=1.0, wave_min_s=0.5, wave_end_s=0.2)
     t = iter(np.arange(0, 100, 0.1))
     step = lambda **kw: seq.step(SequencerInput(t=next(t), **kw))  # noqa: E731
     assert step(behaviour="take").phase == "take_reach"
-    assert step(behaviour="take", w=0.5).phase == "take_approach"
+    assert step(behaviour="take", w=0.5).phase == "take_pregrasp"
+    out = step(behaviour="take", w=0.5)
+    assert out.arm_mode == "pregrasp" and not out.gripper_closed
+    assert step(at_target=True).phase == "take_approach"
     assert step(at_target=True).phase == "take_grasp"
     assert step(robot_holds=True).phase == "take_wait_release"
     out = step(robot_holds=True, user_holds=False)
@@ -93,7 +108,7 @@ def test_sequencer_full_task_order():
     for _ in range(5):
         out = step(robot_holds=True, user_holds=False, settled=True)
     assert out.phase == "scan" and out.arm_mode == "scan"  # held, user waits: scan
-    assert seq.state["start"]["scan"] == pytest.approx(0.8)
+    assert seq.state["start"]["scan"] == pytest.approx(1.1)
     for _ in range(11):
         out = step(robot_holds=True, user_holds=False)
     assert out.phase == "retract_scan"

@@ -7,7 +7,7 @@ import pytest
 from lfd_drake.learning.handover import baxter_key_pose_retarget
 from lfd_drake.learning.handover.sequencer import ARM_MODES
 from lfd_drake.partners.performers import BAXTER_REACH
-from lfd_drake.systems.controllers.ik_blender import BLEND_INFO, IKBlender
+from lfd_drake.systems.controllers.ik_blender import BLEND_INFO, IKBlender, solve_arm_ik_fresh
 from lfd_drake.systems.stations.handover import MakeHandoverStation
 
 
@@ -25,6 +25,23 @@ def test_ik_reaches_a_reachable_hand_within_1cm(blender):
     q, ok = bl.solve_ik(target, BAXTER_REACH)
     assert ok
     assert np.linalg.norm(bl.pad_position(q) - target) < 0.01
+
+
+def test_cached_ik_program_equals_a_fresh_solve(blender):
+    """The program built once (bounds, cost and approach constraint updated per solve)
+    gives the solution of a program built afresh for the same target and seed."""
+    _, bl = blender
+    r = np.random.default_rng(3)
+    base = bl.pad_position(BAXTER_REACH)
+    for _ in range(6):
+        target = base + r.uniform(-0.08, 0.08, 3)
+        seed = BAXTER_REACH + r.uniform(-0.15, 0.15, 7)
+        q, ok = bl.solve_ik(target, seed)
+        q_ref, ok_ref = solve_arm_ik_fresh(bl._ik_plant, bl._pad, bl._ik_right, target, seed)
+        assert ok == ok_ref
+        np.testing.assert_allclose(q, q_ref, atol=1e-6)
+        if ok:
+            assert np.linalg.norm(bl.pad_position(q) - target) < 0.01
 
 
 def _ctx(st, bl, skeleton, mode="blend"):
@@ -76,3 +93,4 @@ def test_a_jumping_wrist_is_gated_until_the_jump_persists(blender):
     for _ in range(46):  # it persists: the user really moved
         info, _ = _tick(bl, ctx)
     assert info["fault"] == 0.0 and info["target_z"] > before[2] + 0.15
+

@@ -10,9 +10,13 @@ bag and the user waits (the recogniser names no behaviour for ``confirm_ticks`` 
 Hand-overs: the arm follows the blended target of eq. (6) (:mod:`.blend`) while
 ``w < w_approach``; from ``w >= w_approach`` on, the terminal approach is pure IK (the blend
 alone stops ``(1 - w) |theta - phi|`` short of the hand, and a gripper that does not reach
-the handle cannot grasp it). At the target the gripper closes (take) or waits for the user
-to grasp, then opens (give). A grasp that does not hold within ``grasp_timeout_s`` re-opens
-and re-approaches.
+the handle cannot grasp it). A take's approach goes first to a pre-grasp point behind the
+post (``pregrasp``: the open fingers clear of the post, on the line of the approach), then
+straight in: an arm that swept from its reach pose straight to the post knocked the
+hanging bag with a finger (measured on the shortest participant, 1.62 m, at the middle
+location: 20-50 deg of swing, and no grasp in 10 s). At the target the gripper closes
+(take) or waits for the user to grasp, then opens (give). A grasp that does not hold
+within ``grasp_timeout_s`` re-opens, backs off to the pre-grasp point and re-approaches.
 
 :class:`Sequencer` has the step API: ``reset()``, ``step(SequencerInput) ->
 SequencerOutput``; its state is fixed-size (:attr:`Sequencer.state`, a dict a Drake system
@@ -31,7 +35,7 @@ __all__ = ["ARM_MODES", "PHASES", "TASK", "Sequencer", "SequencerInput", "Sequen
 TASK: tuple[str, ...] = ("take", "scan", "give", "wave")
 #: The sequencer's phases, in order.
 PHASES: tuple[str, ...] = (
-    "wait_take", "take_reach", "take_approach", "take_grasp", "take_wait_release",
+    "wait_take", "take_reach", "take_pregrasp", "take_approach", "take_grasp", "take_wait_release",
     "retract_take", "wait_scan", "scan", "retract_scan", "wait_give", "give_reach",
     "give_approach", "give_wait_user", "give_release", "give_retreat", "retract_give",
     "wait_wave", "wave",
@@ -39,9 +43,12 @@ PHASES: tuple[str, ...] = (
 #: What the arms do: ``rest`` (both at rest), ``hold`` (right arm at the hold pose),
 #: ``blend`` (right arm: eq. (6)), ``ik`` (right arm: the IK solution), ``scan`` (right arm:
 #: the learned scan states in order), ``wave`` (left arm: the recognised wave state's
-#: response, eq. (6)), ``retreat`` (right arm: back off along the approach after a give).
-ARM_MODES: tuple[str, ...] = ("rest", "hold", "blend", "ik", "scan", "wave", "retreat")
-_MODE = {"wait_take": "rest", "take_reach": "blend", "take_approach": "ik",
+#: response, eq. (6)), ``retreat`` (right arm: back off along the approach after a give),
+#: ``pregrasp`` (right arm: the IK solution for a point behind the post on the approach).
+ARM_MODES: tuple[str, ...] = ("rest", "hold", "blend", "ik", "scan", "wave", "retreat",
+                              "pregrasp")
+_MODE = {"wait_take": "rest", "take_reach": "blend", "take_pregrasp": "pregrasp",
+         "take_approach": "ik",
          "take_grasp": "ik", "take_wait_release": "ik", "retract_take": "hold",
          "wait_scan": "hold", "scan": "scan", "retract_scan": "hold", "wait_give": "hold",
          "give_reach": "blend", "give_approach": "ik", "give_wait_user": "ik",
@@ -104,7 +111,8 @@ class Sequencer:
         wave_min_s: Shortest wave response; it ends once the recogniser has not named
             wave for ``wave_end_s``.
         wave_end_s: See ``wave_min_s``.
-        retract_timeout_s: A retract ends when the arm is settled or after this long.
+        retract_timeout_s: A retract ends when the arm is settled or after this long (and
+            a pre-grasp that has not reached its point after this long goes on).
     """
 
     def __init__(self, confirm_ticks: int = 3, w_approach: float = 0.3,
@@ -157,9 +165,15 @@ class Sequencer:
                 s["refused"] = b
             if b is None:
                 s["refused"] = None
-        elif ph in ("take_reach", "give_reach"):
+        elif ph == "take_reach":
             if obs.w >= self.w_approach:
-                nxt = ph.replace("reach", "approach")
+                nxt = "take_pregrasp"
+        elif ph == "give_reach":
+            if obs.w >= self.w_approach:
+                nxt = "give_approach"
+        elif ph == "take_pregrasp":
+            if obs.at_target or dt > self.retract_timeout_s:
+                nxt = "take_approach"
         elif ph == "take_approach":
             if obs.at_target:
                 nxt = "take_grasp"
@@ -167,7 +181,7 @@ class Sequencer:
             if obs.robot_holds:
                 nxt = "take_wait_release"
             elif dt > self.grasp_timeout_s:
-                nxt = "take_approach"
+                nxt = "take_pregrasp"
         elif ph == "take_wait_release":
             if not obs.user_holds and obs.robot_holds:
                 nxt = "retract_take"

@@ -1,19 +1,25 @@
-"""Grasp decisions of the hand-over scene and the gravity compensation of its plant.
+"""Grasp decisions of the hand-over scene, the damping of a held bag and the gravity
+compensation of its plant.
 
 :class:`GraspSupervisor` decides, from the plant state, whether the robot's and the user's
 grasp constraints (ball constraints at the bag's grip post, see
 :func:`~lfd_drake.systems.stations.handover.MakeHandoverStation`) are active;
-:class:`GravityCompensation` feeds ``-tau_g(q)`` of every actuated joint into the plant's
-actuation input (added to the PD torques before the effort clamp).
+:class:`GraspDamper` applies the rotational friction of a hand (or of pads) closed on the
+post, which the frictionless ball constraint lacks; :class:`GravityCompensation` feeds
+``-tau_g(q)`` of every actuated joint into the plant's actuation input (added to the PD
+torques before the effort clamp).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-__all__ = ["GraspSupervisor", "GravityCompensation"]
+__all__ = ["GraspDamper", "GraspSupervisor", "GravityCompensation"]
 
 
 class GraspSupervisor(LeafSystem):
@@ -90,6 +96,80 @@ class GraspSupervisor(LeafSystem):
         user = 1.0 if grips and (user > 0.5 or d_user < tol_u) else 0.0
         discrete_state.get_mutable_vector(self._s).SetFromVector([robot, user])
         return EventStatus.Succeeded()
+
+
+class GraspDamper(LeafSystem):
+    """Rotational damping between the bag and whatever holds it.
+
+    A ball constraint is a frictionless pivot: a bag hanging from it swings freely after
+    every motion of the holder (measured: 15-60 deg of tilt while the user held it out,
+    so the post below the palm moved 3-5 cm and the gripper's pads missed it). A hand
+    closed round the post, or pads squeezing it, resist its rotation; this system applies
+    ``tau = -c (omega_bag - omega_holder)`` to the bag and ``-tau`` to the holder's body for
+    each active grasp (``grasp_status``), as pure torques. ``c`` defaults to half the
+    critical damping of the 1.8 kg bag about its grip (``2 sqrt(m g l I)`` = 1.7 N m s /
+    rad with l = 0.26 m, I = 0.16 kg m^2), so a swing decays within about one period
+    (1.2 s) instead of persisting. Direct feedthrough from the plant state, which does
+    not depend on the applied forces (discrete plant), so no loop.
+
+    .. pydrake_system::
+
+        name: GraspDamper
+        input_ports:
+        - plant_state
+        - grasp_status
+        output_ports:
+        - spatial_forces
+
+    Args:
+        plant: The finalized plant (kept referenced).
+        bag: The bag's body.
+        holders: ``(robot body, user body)``: the bodies of the two grasps, in
+            ``grasp_status`` order.
+        damping: ``c`` (N m s / rad).
+    """
+
+    def __init__(self, plant, bag, holders, damping: float = 0.85):
+        super().__init__()
+        if not damping >= 0:
+            raise ValueError(f"damping must be >= 0, got {damping!r}")
+        self._plant = plant
+        self._ctx = plant.CreateDefaultContext()
+        self._bag = bag
+        self._holders = tuple(holders)
+        self._c = float(damping)
+        self._x = self.DeclareVectorInputPort("plant_state",
+                                              plant.num_positions() + plant.num_velocities())
+        self._grasp = self.DeclareVectorInputPort("grasp_status", 2)
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc)
+
+    def torque(self, x, grasp) -> list[tuple[object, np.ndarray]]:
+        """``[(body, torque_W)]`` at state ``x`` for the grasps active in ``grasp``."""
+        holding = [b for b, g in zip(self._holders, grasp, strict=True)
+                   if np.isfinite(g) and g > 0.5]
+        if not holding or self._c == 0.0:
+            return []
+        self._plant.SetPositionsAndVelocities(self._ctx, x)
+        w_bag = self._bag.EvalSpatialVelocityInWorld(self._ctx).rotational()
+        out, total = [], np.zeros(3)
+        for body in holding:
+            tau = -self._c * (w_bag - body.EvalSpatialVelocityInWorld(self._ctx).rotational())
+            total += tau
+            out.append((body, -tau))
+        out.append((self._bag, total))
+        return out
+
+    def _calc(self, context, output):
+        forces = []
+        for body, tau in self.torque(self._x.Eval(context), self._grasp.Eval(context)):
+            f = ExternallyAppliedSpatialForce()
+            f.body_index = body.index()
+            f.p_BoBq_B = np.zeros(3)
+            f.F_Bq_W = SpatialForce(np.asarray(tau, dtype=float), np.zeros(3))
+            forces.append(f)
+        output.set_value(forces)
 
 
 class GravityCompensation(LeafSystem):

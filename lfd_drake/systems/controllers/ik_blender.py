@@ -22,7 +22,8 @@ from lfd_drake.partners.performers import BAXTER_MIRROR, BAXTER_REST
 from lfd_drake.systems.models import add_model
 from lfd_drake.systems.sensors.skeleton_tracker import RATE_HZ
 
-__all__ = ["ARM_JOINTS", "BLEND_INFO", "IKBlender", "W_MODES", "palm_estimate"]
+__all__ = ["ARM_JOINTS", "BLEND_INFO", "ArmIK", "IKBlender", "W_MODES", "approach_direction",
+           "build_arm_ik", "palm_estimate", "solve_arm_ik_fresh"]
 
 ARM_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 #: ``eq7``: w = exp(-d/D); ``zero``: w = 0 (learned theta only); ``one``: w = 1 (IK only).
@@ -37,6 +38,101 @@ def palm_estimate(skeleton) -> np.ndarray:
     s = np.asarray(skeleton, dtype=float).reshape(7, 3)
     wrist, elbow = s[6], s[5]
     return wrist + PALM_RATIO * (wrist - elbow)
+
+
+def approach_direction(target) -> np.ndarray:
+    """Unit horizontal direction from Baxter's right shoulder to ``target``."""
+    t = np.asarray(target, dtype=float)
+    horiz = np.array([t[0], t[1] + 0.26, 0.0])
+    return horiz / max(np.linalg.norm(horiz), 1e-6)
+
+
+class ArmIK:
+    """The right arm's grasp IK (SNOPT), one program built once and re-solved.
+
+    The program: joint limits as bounds; every joint but the right arm's fixed at 0; the
+    pad frame within ``tol_m`` of the target (a :class:`PositionConstraint` whose bounds
+    :meth:`solve` updates); the fingers' closing axis (pad y) within 0.1 rad of
+    horizontal; the gripper's rear at most ``rear_up_rad`` above the pads and the approach
+    (pad z) within 0.35 rad of the horizontal direction from the shoulder to the target
+    (:func:`approach_direction`; this one constraint is replaced per solve, its vector
+    depends on the target); the cost ``|q - seed|^2`` (coefficients updated per solve).
+    :meth:`solve` sets every target-dependent part and the initial guess before each
+    solve, so the result depends on ``(target, seed)`` alone -- the program is a
+    workspace, not state -- and equals a program built afresh for the same inputs
+    (:func:`build_arm_ik`; a test compares the two).
+
+    Args:
+        plant: The controller's finalized Baxter plant.
+        pad: The right pad frame.
+        arm_q: Plant position indices of the right arm's 7 joints.
+        rear_up_rad: Bound of the gripper's rear above the pads.
+        tol_m: Half-width of the position box.
+    """
+
+    def __init__(self, plant, pad, arm_q, *, rear_up_rad: float = 0.1, tol_m: float = 0.005):
+        self._plant, self._pad, self._arm = plant, pad, np.asarray(arm_q)
+        self._rear_up, self._tol = float(rear_up_rad), float(tol_m)
+        self._solver = SnoptSolver()
+        self._parts = build_arm_ik(plant, pad, self._arm, np.zeros(3), np.zeros(7),
+                                   rear_up_rad=self._rear_up, tol_m=self._tol)
+
+    def solve(self, target, seed) -> tuple[np.ndarray, bool]:
+        """``(q_arm (7), success)`` for the pad at ``target``, seeded from ``seed``."""
+        p = self._parts
+        ik, prog, q = p["ik"], p["ik"].prog(), p["ik"].q()
+        t = np.asarray(target, dtype=float)
+        seed = np.asarray(seed, dtype=float)
+        p["position"].evaluator().set_bounds(t - self._tol, t + self._tol)
+        prog.RemoveConstraint(p["approach"])
+        p["approach"] = ik.AddAngleBetweenVectorsConstraint(
+            self._plant.world_frame(), approach_direction(t), self._pad, [0, 0, 1.0], 0.0,
+            0.35)
+        # |q - s|^2 = q'q - 2 s'q + s's (AddQuadraticErrorCost's Q = 2 I, b = -2 s)
+        p["cost"].evaluator().UpdateCoefficients(2.0 * np.eye(7), -2.0 * seed,
+                                                 float(seed @ seed))
+        full = np.zeros(self._plant.num_positions())
+        full[self._arm] = seed
+        prog.SetInitialGuess(q, full)
+        res = self._solver.Solve(prog)
+        return res.GetSolution(q)[self._arm], bool(res.is_success())
+
+
+def build_arm_ik(plant, pad, arm_q, target, seed, *, rear_up_rad: float = 0.1,
+                 tol_m: float = 0.005) -> dict:
+    """A fresh program of :class:`ArmIK` for ``(target, seed)``: ``{"ik", "position",
+    "approach", "cost"}`` (the InverseKinematics and the bindings :meth:`ArmIK.solve`
+    updates), the initial guess set from ``seed``."""
+    ik = InverseKinematics(plant, with_joint_limits=True)
+    q, prog = ik.q(), ik.prog()
+    arm_q = np.asarray(arm_q)
+    full = np.zeros(plant.num_positions())
+    full[arm_q] = seed
+    others = np.setdiff1d(np.arange(plant.num_positions()), arm_q)
+    prog.AddBoundingBoxConstraint(full[others], full[others], q[others])
+    t = np.asarray(target, dtype=float)
+    position = ik.AddPositionConstraint(pad, np.zeros(3), plant.world_frame(), t - tol_m,
+                                        t + tol_m)
+    ik.AddAngleBetweenVectorsConstraint(plant.world_frame(), [0, 0, 1.0], pad, [0, 1.0, 0],
+                                        np.pi / 2 - 0.1, np.pi / 2 + 0.1)
+    # the gripper's rear (hand, gripper base) at most rear_up_rad above the pads: it
+    # passes below the user's hand, which holds the post above the pads
+    ik.AddAngleBetweenVectorsConstraint(plant.world_frame(), [0, 0, 1.0], pad, [0, 0, 1.0],
+                                        np.pi / 2 - 0.35, np.pi / 2 + rear_up_rad)
+    cost = prog.AddQuadraticErrorCost(np.eye(7), np.asarray(seed, dtype=float), q[arm_q])
+    approach = ik.AddAngleBetweenVectorsConstraint(plant.world_frame(), approach_direction(t),
+                                                   pad, [0, 0, 1.0], 0.0, 0.35)
+    prog.SetInitialGuess(q, full)
+    return {"ik": ik, "position": position, "approach": approach, "cost": cost}
+
+
+def solve_arm_ik_fresh(plant, pad, arm_q, target, seed, *, rear_up_rad: float = 0.1,
+                       tol_m: float = 0.005) -> tuple[np.ndarray, bool]:
+    """The uncached path: builds :func:`build_arm_ik` for this one solve (reference of the
+    tests and the benchmark's baseline)."""
+    p = build_arm_ik(plant, pad, arm_q, target, seed, rear_up_rad=rear_up_rad, tol_m=tol_m)
+    res = SnoptSolver().Solve(p["ik"].prog())
+    return res.GetSolution(p["ik"].q())[np.asarray(arm_q)], bool(res.is_success())
 
 
 class IKBlender(LeafSystem):
@@ -66,7 +162,9 @@ class IKBlender(LeafSystem):
       ARM_MODES`): rest / hold (rest pose), blend (eq. (6)), ik (``phi``), scan (the scan
       behaviour's learned states in their learned order and dwell times, retargeted),
       retreat (after a give: the pad backs off ``retreat_m`` along the horizontal approach
-      from the release point, so the open fingers slide off the post), wave
+      from the release point, so the open fingers slide off the post), pregrasp (before a
+      take's approach: the IK solution for the target moved back ``pregrasp_m`` along the
+      horizontal approach, the open fingertips clear of the post), wave
       (left arm: eq. (6) with ``phi = theta``: no IK for the wave, whose ``w <= 0.05``).
     * the target is clipped to the joint limits and moved towards at no more than
       ``velocity_fraction`` of each joint's velocity limit (the desired velocity is that
@@ -108,7 +206,8 @@ class IKBlender(LeafSystem):
                  w_mode: str = "eq7", rate_hz: float = RATE_HZ, grip_drop_m: float = 0.075,
                  median_frames: int = 9, velocity_fraction: float = 0.9,
                  target_tol_m: float = 0.02, retreat_m: float = 0.15,
-                 rear_up_rad: float = 0.1, gate_m: float = 0.12, gate_reset_ticks: int = 45):
+                 rear_up_rad: float = 0.1, gate_m: float = 0.12, gate_reset_ticks: int = 45,
+                 pregrasp_m: float = 0.10):
         super().__init__()
         if w_mode not in W_MODES:
             raise ValueError(f"w_mode must be one of {W_MODES}, got {w_mode!r}")
@@ -121,6 +220,7 @@ class IKBlender(LeafSystem):
         self._drop, self._K = float(grip_drop_m), int(median_frames)
         self._vfrac, self._tol = float(velocity_fraction), float(target_tol_m)
         self._retreat = float(retreat_m)
+        self._pregrasp = float(pregrasp_m)
         self._rear_up = float(rear_up_rad)
         self._gate, self._gate_n = float(gate_m), int(gate_reset_ticks)
         lim = station.limits
@@ -132,16 +232,17 @@ class IKBlender(LeafSystem):
         self._ik_plant = MultibodyPlant(0.0)
         add_model(self._ik_plant, "baxter", X_PB=RigidTransform([0.0, 0.0, 0.93]))
         self._ik_plant.Finalize()
-        from lfd_drake.systems.stations.handover import grasp_frame_name
+        from lfd_drake.systems.stations.handover import BAXTER_LEFT_IDLE, grasp_frame_name
         self._pad = self._ik_plant.GetFrameByName(
             grasp_frame_name(self._ik_plant, self._ik_plant.GetModelInstanceByName("baxter")))
         self._ik_ctx = self._ik_plant.CreateDefaultContext()
         self._ik_right = np.array([self._ik_plant.GetJointByName(f"right_{j}").position_start()
                                    for j in ARM_JOINTS])
-        self._solver = SnoptSolver()
+        self._arm_ik = ArmIK(self._ik_plant, self._pad, self._ik_right,
+                             rear_up_rad=self._rear_up)
         n = len(station.baxter_q_index)
         q0 = np.zeros(n)
-        q0[self._right], q0[self._left] = BAXTER_REST, BAXTER_REST * BAXTER_MIRROR
+        q0[self._right], q0[self._left] = BAXTER_REST, BAXTER_LEFT_IDLE
         q0[self._grip] = self._hi[self._grip]
         q0[station.gripper_actuators["left"]] = self._hi[station.gripper_actuators["left"]]
         self._q_rest = q0
@@ -180,39 +281,14 @@ class IKBlender(LeafSystem):
     # ------------------------------------------------------------------- IK
     def solve_ik(self, target, seed) -> tuple[np.ndarray, bool]:
         """Right-arm joints putting the pad frame at ``target`` (see the class docstring),
-        seeded (initial guess and cost) from ``seed`` (7); ``(q, success)``."""
-        plant = self._ik_plant
-        ik = InverseKinematics(plant, with_joint_limits=True)
-        q = ik.q()
-        prog = ik.prog()
-        full = np.zeros(plant.num_positions())
-        full[self._ik_right] = seed
-        others = np.setdiff1d(np.arange(plant.num_positions()), self._ik_right)
-        prog.AddBoundingBoxConstraint(full[others], full[others], q[others])
-        t = np.asarray(target, dtype=float)
-        ik.AddPositionConstraint(self._pad, np.zeros(3), plant.world_frame(), t - 0.005,
-                                 t + 0.005)
-        ik.AddAngleBetweenVectorsConstraint(plant.world_frame(), [0, 0, 1.0], self._pad,
-                                            [0, 1.0, 0], np.pi / 2 - 0.1, np.pi / 2 + 0.1)
-        horiz = self.approach_direction(t)
-        ik.AddAngleBetweenVectorsConstraint(plant.world_frame(), horiz, self._pad,
-                                            [0, 0, 1.0], 0.0, 0.35)
-        # the gripper's rear (hand, gripper base) at most rear_up_rad above the pads: it
-        # passes below the user's hand, which holds the post above the pads
-        ik.AddAngleBetweenVectorsConstraint(plant.world_frame(), [0, 0, 1.0], self._pad,
-                                            [0, 0, 1.0], np.pi / 2 - 0.35,
-                                            np.pi / 2 + self._rear_up)
-        prog.AddQuadraticErrorCost(np.eye(7), np.asarray(seed, dtype=float), q[self._ik_right])
-        prog.SetInitialGuess(q, full)
-        res = self._solver.Solve(prog)
-        return res.GetSolution(q)[self._ik_right], bool(res.is_success())
+        seeded (initial guess and cost) from ``seed`` (7); ``(q, success)``. Solves the
+        program built once at construction (:class:`ArmIK`)."""
+        return self._arm_ik.solve(target, seed)
 
     @staticmethod
     def approach_direction(target) -> np.ndarray:
         """Unit horizontal direction from Baxter's right shoulder to ``target``."""
-        t = np.asarray(target, dtype=float)
-        horiz = np.array([t[0], t[1] + 0.26, 0.0])
-        return horiz / max(np.linalg.norm(horiz), 1e-6)
+        return approach_direction(target)
 
     def pad_position(self, q_right) -> np.ndarray:
         """World position of the right pad frame at right-arm joints ``q_right``."""
@@ -265,7 +341,9 @@ class IKBlender(LeafSystem):
             goal = s["retreat"]
         else:
             s["retreat"] = np.full(3, np.nan)
-        if mode in ("blend", "ik", "retreat") and np.all(np.isfinite(goal)):
+        if mode == "pregrasp" and np.all(np.isfinite(goal)):  # behind the post
+            goal = goal - self._pregrasp * self.approach_direction(goal)
+        if mode in ("blend", "ik", "retreat", "pregrasp") and np.all(np.isfinite(goal)):
             seed = theta_b[:7] if mode == "blend" else s["phi"]
             start = time.perf_counter()
             phi, ok = self.solve_ik(goal, seed)
@@ -277,7 +355,7 @@ class IKBlender(LeafSystem):
         if mode == "blend":
             w_eff = 0.0 if fault else w
             target_q[self._right] = blend(s["phi"], theta_b[:7], w_eff)
-        elif mode in ("ik", "retreat"):
+        elif mode in ("ik", "retreat", "pregrasp"):
             target_q[self._right] = s["phi"]
         elif mode == "scan" and len(self._scan_t):
             k = int(np.clip(np.searchsorted(self._scan_t, t_phase, side="right") - 1, 0,

@@ -8,7 +8,9 @@ and a floor. Collisions between the user's right hand and Baxter's fingers are f
 (the model's flat hand slab stands in for a hand curled round the post). Two ball
 constraints hold the bag: robot (right pad frame <-> the bag's ``robot_grip`` point) and
 user (right palm <-> ``user_grip``), switched per context by :func:`apply_grasps` from
-the decision of :class:`~lfd_drake.systems.controllers.handover_grasp.GraspSupervisor`.
+the decision of :class:`~lfd_drake.systems.controllers.handover_grasp.GraspSupervisor`;
+a held bag's rotation relative to its holder is damped (the friction of a hand or pads
+closed on the post, :class:`~lfd_drake.systems.controllers.handover_grasp.GraspDamper`).
 The user's hand and body do not collide with the bag (the hand closes around the post;
 fingers are not modelled); everything else collides.
 
@@ -30,16 +32,26 @@ from pydrake.systems.primitives import Demultiplexer
 from lfd_drake.models.gen_handover import HANDOVER_BAG_POST
 from lfd_drake.partners.performers import BAXTER_MIRROR, BAXTER_REST
 from lfd_drake.seeds import rng
-from lfd_drake.systems.controllers.handover_grasp import GraspSupervisor, GravityCompensation
+from lfd_drake.systems.controllers.handover_grasp import (
+    GraspDamper,
+    GraspSupervisor,
+    GravityCompensation,
+)
 from lfd_drake.systems.models import add_human, add_model, make_parser
 from lfd_drake.systems.sensors.object_detector import ObjectDetector
 from lfd_drake.systems.sensors.skeleton_tracker import SkeletonTracker, TrackerErrors
 from lfd_drake.systems.stations.baggage import CAMERA_P_W
 
-__all__ = ["HANDOVER_BAG_URL", "HandoverStationHandles", "MakeHandoverStation",
+__all__ = ["BAXTER_LEFT_IDLE", "HANDOVER_BAG_URL", "HandoverStationHandles", "MakeHandoverStation",
            "apply_grasps", "grasp_frame_name"]
 
 HANDOVER_BAG_URL = "package://lfd_drake_models/handover_bag/handover_bag.sdf"
+#: The idle left arm's pose (s0..w2): the mirrored rest pose turned 0.57 rad outwards about
+#: s0 (vertical, so the gravity load is unchanged). At the mirrored rest pose itself its
+#: forearm stands at (0.45, 0.47, 1.05-1.32) m, where a user on Baxter's left side holds the
+#: bag out: measured, the bag leaned on it (10.6 N) at 29 deg, its post 3.2 cm off the palm
+#: estimate, and the take timed out.
+BAXTER_LEFT_IDLE = BAXTER_REST * BAXTER_MIRROR + np.array([0.572, 0, 0, 0, 0, 0, 0])
 BAXTER_ARM = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 HUMAN_ARM = ("shoulder_flex", "shoulder_abd", "shoulder_rot", "elbow", "wrist_flex",
              "wrist_dev")
@@ -94,7 +106,7 @@ class HandoverStationHandles:
         q = plant.GetPositions(ctx).copy()
         qb = np.array(q[self.baxter_q_index])
         qb[self.baxter_arm_actuators["right"]] = BAXTER_REST
-        qb[self.baxter_arm_actuators["left"]] = BAXTER_REST * BAXTER_MIRROR
+        qb[self.baxter_arm_actuators["left"]] = BAXTER_LEFT_IDLE
         q[self.baxter_q_index] = qb
         qu = np.array(q[self.user_q_index])
         qu[self.user_arm_actuators] = user_arm_q
@@ -133,7 +145,8 @@ CLOSED_OPENING_M = 0.016
 
 
 def MakeHandoverStation(*, height_m: float, location, seed: int, time_step: float = 2e-3,
-                        noise_scale: float = 1.0, recording=None):
+                        noise_scale: float = 1.0, grasp_damping: float = 0.85,
+                        recording=None):
     """Builds the hand-over station.
 
     .. pydrake_system::
@@ -160,6 +173,8 @@ def MakeHandoverStation(*, height_m: float, location, seed: int, time_step: floa
             ``rng(seed, "object_detector")``).
         time_step: Plant step (SAP).
         noise_scale: Tracker noise multiplier.
+        grasp_damping: Rotational damping of a held bag (N m s / rad,
+            :class:`~lfd_drake.systems.controllers.handover_grasp.GraspDamper`).
         recording: Optional :class:`~lfd_drake.systems.recording.Recording`.
 
     Returns:
@@ -218,6 +233,11 @@ def MakeHandoverStation(*, height_m: float, location, seed: int, time_step: floa
         plant, pad, plant.GetJointByName("right_gripper", baxter), robot_grip, user_grip, palm,
         stall_range_m=_stall_range(plant, baxter)))
     builder.Connect(plant.get_state_output_port(), sup.GetInputPort("plant_state"))
+    damper = builder.AddNamedSystem("grasp_damper", GraspDamper(
+        plant, bag_body, (pad.body(), palm.body()), damping=grasp_damping))
+    builder.Connect(plant.get_state_output_port(), damper.GetInputPort("plant_state"))
+    builder.Connect(sup.get_output_port(), damper.GetInputPort("grasp_status"))
+    builder.Connect(damper.get_output_port(), plant.get_applied_spatial_force_input_port())
     errors = TrackerErrors(noise_scale=noise_scale)
     tracker = builder.AddNamedSystem("user_tracker", SkeletonTracker(
         plant, user, bag, CAMERA_P_W, errors, rng=rng(seed, "user_tracker")))
