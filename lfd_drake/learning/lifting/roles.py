@@ -152,24 +152,12 @@ class LiftingGMR:
         the input validation (the caller checks finiteness).
         """
         out = self.terms(x, xd, f)
-        sj, sv, sp, smv, smp = self._sl
-        e, tot, ll = shifted_exp(out[sj])
+        e, tot, ll = shifted_exp(out[self._sl[0]])
         p_leader = float(self.leader_mask @ e) / tot
-        mv, mp = out[smv], out[smp]
         if weights is not None:
-            xd_hat = float(weights @ mv)
-            x_hat = float(weights @ mp)
-        elif self.mode == "joint":
-            xd_hat = float(e @ mv) / tot
-            x_hat = float(e @ mp) / tot
-        else:
-            ev, tot_v, _ = shifted_exp(out[sv])
-            xd_hat = float(ev @ mv) / tot_v
-            if self.mode == "mixed":
-                x_hat = float(e @ mp) / tot
-            else:
-                ep, tot_p, _ = shifted_exp(out[sp])
-                x_hat = float(ep @ mp) / tot_p
+            mv, mp = out[self._sl[3]], out[self._sl[4]]
+            return float(weights @ mv), float(weights @ mp), p_leader, ll
+        xd_hat, x_hat = self._regress(out, e, tot)[:2]
         return xd_hat, x_hat, p_leader, ll
 
     def tick_var(self, x: float, xd: float, f: float) -> tuple:
@@ -183,9 +171,18 @@ class LiftingGMR:
         :meth:`query`'s separate density evaluations).
         """
         out = self.terms(x, xd, f)
-        sj, sv, sp, smv, smp = self._sl
-        e, tot, ll = shifted_exp(out[sj])
+        e, tot, ll = shifted_exp(out[self._sl[0]])
         p_leader = float(self.leader_mask @ e) / tot
+        xd_hat, x_hat, ev, tot_v, mv = self._regress(out, e, tot)
+        var = float(ev @ (self._vvar + mv * mv)) / tot_v - xd_hat * xd_hat
+        return xd_hat, x_hat, p_leader, ll, (var if var > 0.0 else 0.0)
+
+    def _regress(self, out, e, tot) -> tuple:
+        """The two regressions of a tick from its terms ``out`` and the joint weights
+        ``e / tot``: ``(xd_hat, x_hat, ev, tot_v, mv)``, with ``ev / tot_v`` the velocity
+        regression's weights (the joint ones in ``joint`` mode) and ``mv`` its component
+        means."""
+        _, sv, sp, smv, smp = self._sl
         mv, mp = out[smv], out[smp]
         if self.mode == "joint":
             ev, tot_v = e, tot
@@ -199,8 +196,7 @@ class LiftingGMR:
             else:
                 ep, tot_p, _ = shifted_exp(out[sp])
                 x_hat = float(ep @ mp) / tot_p
-        var = float(ev @ (self._vvar + mv * mv)) / tot_v - xd_hat * xd_hat
-        return xd_hat, x_hat, p_leader, ll, (var if var > 0.0 else 0.0)
+        return xd_hat, x_hat, ev, tot_v, mv
 
     # ----------------------------------------------------------------- pieces
     def joint_log_terms(self, xi) -> np.ndarray:
