@@ -11,9 +11,13 @@ Prints, each against a naive baseline measured in the same run:
    for one arm (Drake's ``DoDifferentialInverseKinematics``) against a full
    ``InverseKinematics`` solve of the same target per tick;
 4. the real-time factor of one closed-loop one-handed reproduction (10 ms SAP plant,
-   hydroelastic blocks, Python systems at 50 Hz), headless.
+   part 1's corner-sphere blocks with point contact, Python systems at 50 Hz), headless;
+5. one demonstration taught through part 1's perception (tutoring scene at 4 ms, tracker,
+   memory, segmentation, saliency) against the ground-truth script segment of the same
+   tutor (kinematic, no physics), and the highlight ranking (the robot's saliency on the
+   tutor's pointing) per trial.
 
-Run: ``python benchmarks/bench_tutoring_reproduction.py`` (about 1-2 min).
+Run: ``python benchmarks/bench_tutoring_reproduction.py`` (about 2-3 min).
 """
 
 from __future__ import annotations
@@ -163,6 +167,28 @@ def bench_closed_loop(config, models) -> None:
           f"({run.sim_time_s:.1f} s simulated, success {run.success})")
 
 
+def bench_perception(params) -> None:
+    from lfd_drake.scenarios.tutoring_reproduction.demos import demonstrate, sample_reproduction
+    from lfd_drake.scenarios.tutoring_reproduction.highlight import highlight_ranking
+    from lfd_drake.scenarios.tutoring_reproduction.perceive import perceive_demonstration
+    from lfd_drake.seeds import rng
+
+    t0 = time.perf_counter()
+    d = perceive_demonstration(params, rng(0, "bench", "perceived"))
+    wall = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    demonstrate(params, rng(0, "bench", "script"))
+    script = time.perf_counter() - t0
+    sim = d.segment_gt[1] + 1.0
+    print(f"perceived demonstration     : {wall:6.1f} s wall (about {sim:.0f} s simulated, "
+          f"RTF {sim / wall:.2f}) vs ground-truth script segment {script * 1e3:.1f} ms "
+          f"({wall / script:.0f}x)")
+    pl = sample_reproduction(rng(0, "bench", "placement"), "one_handed")
+    t0 = time.perf_counter()
+    highlight_ranking(pl["poses"], ["green_block", "red_block"], params, rng(0, "bench", "hl"))
+    print(f"highlight ranking per trial : {(time.perf_counter() - t0) * 1e3:6.0f} ms")
+
+
 def main() -> None:
     from lfd_drake.partners.tutor import TutorParams
     from lfd_drake.scenarios import tutoring_reproduction as S
@@ -176,8 +202,12 @@ def main() -> None:
     prim = bench_learning(config, demos)
     bench_optimiser(config, prim)
     bench_planner_and_ticks(config, prim)
-    models = S.teach(config, 0, progress=False)
+    import dataclasses
+
+    models = S.teach(dataclasses.replace(config, demo_source="ground_truth"), 0,
+                     progress=False)
     bench_closed_loop(config, models)
+    bench_perception(params)
 
 
 if __name__ == "__main__":

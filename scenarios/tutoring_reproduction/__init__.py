@@ -4,21 +4,26 @@ Part 2 of the interactive-tutoring seed (003, §II-B, §II-C, §IV-B/C, Figs. 5-
 to bottom as the experiment (paper <-> code: docs/scenarios/tutoring_reproduction.md):
 
 * **tutor** (:mod:`lfd_drake.partners.tutor`, part 1): each of ``n_tutors`` simulated
-  tutors stacks a block onto the other ``demos_per_tutor`` times, one-handed, at random
-  placements on the tutor's side; the ground-truth carry segments, sampled at 30 Hz with
-  tracking noise (:mod:`.demos`), are the demonstrations. A second set per tutor has
-  ``high_demos`` demonstrations carried high (variance over the obstacle region).
+  tutors stacks a block onto the other ``demos_per_tutor`` times, one-handed, in part 1's
+  physics scene, after pointing at the target and at the block; part 1's perception
+  (tracker, object memory, nearest-point segmentation, saliency) gives the carry segments
+  and the roles (:mod:`.perceive`); ground truth only scores them. The high-variance set
+  replaces ``high_demos`` of them by demonstrations carried high.
 * **learning** (:mod:`lfd_drake.learning.primitives`): the carried block relative to the
   target (task space, observation memory) -> DTW to the medoid (dtaidistance) -> GMM on
   (time, task space) with BIC -> GMR mean and covariance: one primitive per tutor and set.
 * **station** (:func:`~lfd_drake.systems.stations.tutoring_reproduction.MakeReproductionStation`):
-  Baxter with a pan-tilt head before the tutoring table, the two blocks (hydroelastic),
-  optionally the yellow obstacle, weld grasp constraints switched by the episode loop.
-* **robot**: the tutor's posture command (right hand up: one hand, both hands: two) ->
+  Baxter with a pan-tilt head in part 1's scene (``add_tutoring_scene`` without the
+  stick), optionally the yellow obstacle, weld grasp constraints switched by the episode
+  loop.
+* **robot**: the tutor highlights the target, then the block to move; the robot's
+  saliency ranks them (linked objects, :mod:`.highlight`); the tutor's posture command
+  (right hand up: one hand, both hands: two) ->
   sequence layer -> attractor planner (variance-weighted or uniform similarity, collisions,
   reach; infeasibility prediction; asks the tutor, who says "try anyway") -> differential
   IK executor -> joint PD (:mod:`.episode`).
-* **evaluation**: per tutor ``n`` new placements one-handed and bimanual, the obstacle
+* **evaluation**: per tutor ``n`` new placements one-handed and bimanual, the linked
+  placements (the green block highlighted instead: green carried onto red), the obstacle
   placements (two demonstration sets x two weightings, paired), the out-of-reach
   placements; metrics in :mod:`.analysis`, report and figures in :mod:`.report`.
 """
@@ -46,7 +51,8 @@ QUICK_TRIALS = 1
 class OptimizerParams:
     """:class:`~lfd_drake.learning.primitives.attractor.AttractorOptimizer` settings
     (``finger_sphere``, ``hand_sphere``: ``[dx, dy, dz, r]`` of the fingers around and the
-    hand above a block held from the top, checked against the obstacle)."""
+    hand above a block held from the top, checked against the obstacle;
+    ``restart_lifts``: heights of the lifted restarts while a plan still collides)."""
 
     n_attractors: int = 20
     stiffness: float = 100.0
@@ -59,6 +65,7 @@ class OptimizerParams:
     max_iter: int = 200
     finger_sphere: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.02, 0.06])
     hand_sphere: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.10, 0.07])
+    restart_lifts: list[float] = field(default_factory=lambda: [0.1, 0.2, 0.3])
 
     def kwargs(self) -> dict:
         d = dataclasses.asdict(self)
@@ -80,9 +87,15 @@ class Config:
         high_demos: Demonstrations carried high in the second set (of demos_per_tutor).
         high_path_height_m: Range of their carry height above the straight line.
         noise_m, noise_yaw: Tracking noise of the demonstrations.
+        demo_source: ``perception`` (part 1's tracker, segmentation and saliency on
+            demonstrations simulated in the physics scene, :mod:`.perceive`) or
+            ``ground_truth`` (the tutor scripts' carry segments with ``noise_m`` /
+            ``noise_yaw``, :mod:`.demos`).
+        demo_time_step_s: Plant step of the demonstration scene (part 1's).
         n_components: GMM components; 0 = chosen by BIC over ``bic_candidates``.
         n_steps: Samples of the GMR mean/covariance table (and of the plan).
-        obstacle_per_tutor, infeasible_per_tutor: Placements per tutor of those batches
+        obstacle_per_tutor, linked_per_tutor, infeasible_per_tutor: Placements per tutor
+            of those batches
             (the reproduction batches take ``--trials`` placements per tutor).
         time_limit_s, final_hold_s: Episode limit; time kept after the robot is home.
         rest_s, tol_xy_m, tol_yaw_deg: Success: the carried block rests on the target
@@ -103,10 +116,13 @@ class Config:
     high_path_height_m: list[float] = field(default_factory=lambda: [0.28, 0.34])
     noise_m: float = 0.002
     noise_yaw: float = 0.01
+    demo_source: str = "perception"
+    demo_time_step_s: float = 0.004
     n_components: int = 0
     bic_candidates: list[int] = field(default_factory=lambda: [2, 3, 4, 5, 6, 7, 8])
     n_steps: int = 100
     obstacle_per_tutor: int = 4
+    linked_per_tutor: int = 2
     infeasible_per_tutor: int = 2
     time_limit_s: float = 30.0
     final_hold_s: float = 1.2
@@ -131,6 +147,9 @@ class Config:
                              f"{self.high_demos}")
         if not 0 < self.time_step_s <= self.control_period_s:
             raise ValueError("need 0 < time_step_s <= control_period_s")
+        if self.demo_source not in ("perception", "ground_truth"):
+            raise ValueError("demo_source must be 'perception' or 'ground_truth', got "
+                             f"{self.demo_source!r}")
         if self.n_components < 0:
             raise ValueError(f"n_components must be >= 0 (0 = BIC), got {self.n_components}")
 
@@ -155,29 +174,43 @@ def learn(config: Config, demos) -> object:
 
 
 def teach(config: Config, seed: int, progress: bool = True) -> ReproductionModels:
-    """Each tutor demonstrates; one primitive per tutor from each demonstration set."""
+    """Each tutor demonstrates; one primitive per tutor from each demonstration set.
+
+    ``demo_source: perception`` (default): the demonstrations are the carry segments
+    part 1's perception finds in the physics scene (:mod:`.perceive`); the primitive fitted
+    to the ground-truth carries of the same runs is kept only for the comparison in
+    ``models.perception``. ``ground_truth``: the script's carry segments (:mod:`.demos`).
+    """
     from lfd_drake.partners.tutor import TutorParams
     from lfd_drake.seeds import rng as named_rng
 
-    from .demos import demonstrate
+    from .perceive import compare_primitives
+    from .teaching import teach_ground_truth, teach_perceived, usable
 
     models = ReproductionModels(primitives=[], primitives_high=[])
     for i in range(config.n_tutors):
         params = TutorParams.sample(named_rng(seed, "tutor", i))
-        sets = {}
-        for kind in ("ordinary", "high"):
-            g = named_rng(seed, "demonstrations", kind, i)
-            high = set(g.choice(config.demos_per_tutor, config.high_demos, replace=False)) \
-                if kind == "high" else set()
-            sets[kind] = [demonstrate(params, g, noise_m=config.noise_m,
-                                      noise_yaw=config.noise_yaw,
-                                      path_height_m=float(g.uniform(*config.high_path_height_m))
-                                      if j in high else None)
-                          for j in range(config.demos_per_tutor)]
+        info = None
+        if config.demo_source == "ground_truth":
+            sets = teach_ground_truth(config, params, i, seed)
+            ordinary, high = sets["ordinary"], sets["high"]
+        else:
+            perceived, perceived_high, summaries = teach_perceived(config, params, i, seed,
+                                                                    progress)
+            ordinary, high = usable(perceived), usable(perceived_high)
+            if len(ordinary) < 2 or len(high) < 2:
+                raise RuntimeError(f"tutor {i}: perception kept {len(ordinary)} / "
+                                   f"{len(high)} demonstrations, need 2")
+            truth, _ = learn(config, usable(perceived, truth=True))
+            info = {"demonstrations": summaries, "n_used": len(ordinary),
+                    "n_used_high": len(high)}
         start = time.perf_counter()
-        prim, rel = learn(config, sets["ordinary"])
+        prim, rel = learn(config, ordinary)
         models.learn_s.append(time.perf_counter() - start)
-        prim_h, rel_h = learn(config, sets["high"])
+        prim_h, rel_h = learn(config, high)
+        if info is not None:
+            info["versus_ground_truth"] = compare_primitives(prim, truth)
+            models.perception.append(info)
         models.primitives.append(prim)
         models.primitives_high.append(prim_h)
         models.demos.append(rel)
@@ -203,45 +236,82 @@ def _tutor(config: Config, trial_id: int, per_tutor: int) -> int:
     return (trial_id // max(per_tutor, 1)) % config.n_tutors
 
 
+def _roles(models, i: int, placement: dict, seed: int, carried: str = "red_block") -> dict:
+    """The tutor points at the target, then at ``carried``; the robot's saliency ranks."""
+    from lfd_drake.partners.tutor import TutorParams
+    from lfd_drake.seeds import rng as named_rng
+
+    from .highlight import highlight_ranking
+
+    target = "green_block" if carried == "red_block" else "red_block"
+    return highlight_ranking(placement["poses"], [target, carried],
+                             TutorParams(**models.tutors[i]), named_rng(seed, "highlight"))
+
+
+def _linked(run, roles: dict, carried: str = "red_block") -> dict:
+    return {"ranking": roles["ranking"], "roles_correct": roles["carried"] == carried,
+            "moved_intended": run.plan is not None and run.plan.carried == carried}
+
+
 def one_handed_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """Right hand up: reproduce with one hand at a new placement."""
     i = trial_id % config.n_tutors
-    run = simulate(config, models, placement=_placement(seed, "one_handed"),
-                   mode="one_handed", primitive=models.primitives[i])
-    return _row(run, tutor=i, batch="one_handed")
+    pl = _placement(seed, "one_handed")
+    roles = _roles(models, i, pl, seed)
+    run = simulate(config, models, placement=pl, mode="one_handed",
+                   primitive=models.primitives[i], ranking=roles["ranking"])
+    return _row(run, tutor=i, batch="one_handed", **_linked(run, roles))
 
 
 def bimanual_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """Both hands up: one block in each hand, the task-space relation unchanged."""
     i = trial_id % config.n_tutors
-    run = simulate(config, models, placement=_placement(seed, "bimanual"),
-                   mode="bimanual", primitive=models.primitives[i])
-    return _row(run, tutor=i, batch="bimanual")
+    pl = _placement(seed, "bimanual")
+    roles = _roles(models, i, pl, seed)
+    run = simulate(config, models, placement=pl, mode="bimanual",
+                   primitive=models.primitives[i], ranking=roles["ranking"])
+    return _row(run, tutor=i, batch="bimanual", **_linked(run, roles))
+
+
+def linked_trial(config: Config, models, trial_id: int, seed: int) -> dict:
+    """Linked objects: the tutor highlights the green block instead; the same primitive
+    should now carry green onto red (no new primitive)."""
+    i = trial_id % config.n_tutors
+    pl = _placement(seed, "one_handed")
+    roles = _roles(models, i, pl, seed, carried="green_block")
+    run = simulate(config, models, placement=pl, mode="one_handed",
+                   primitive=models.primitives[i], ranking=roles["ranking"])
+    return _row(run, tutor=i, batch="linked", **_linked(run, roles, "green_block"))
 
 
 def obstacle_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """The obstacle on the straight path: two demonstration sets x two weightings."""
     i = trial_id % config.n_tutors
     pl = _placement(seed, "obstacle")
+    roles = _roles(models, i, pl, seed)
     runs = []
     for demos, prims in (("high_variance", models.primitives_high),
                          ("ordinary", models.primitives)):
         for weighting in ("variance", "uniform"):
             run = simulate(config, models, placement=pl, mode="one_handed",
-                           primitive=prims[i], weighting=weighting)
-            runs.append(_row(run, tutor=i, demos=demos, weighting=weighting))
+                           primitive=prims[i], weighting=weighting, ranking=roles["ranking"])
+            runs.append(_row(run, tutor=i, demos=demos, weighting=weighting,
+                             **_linked(run, roles)))
     return {"runs": runs}
 
 
 def infeasible_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """The target out of reach: predicted? and, told to try anyway, what happens."""
     i = trial_id % config.n_tutors
-    run = simulate(config, models, placement=_placement(seed, "infeasible"),
-                   mode="one_handed", primitive=models.primitives[i], decision=2)
-    return _row(run, tutor=i, batch="infeasible")
+    pl = _placement(seed, "infeasible")
+    roles = _roles(models, i, pl, seed)
+    run = simulate(config, models, placement=pl, mode="one_handed",
+                   primitive=models.primitives[i], decision=2, ranking=roles["ranking"])
+    return _row(run, tutor=i, batch="infeasible", **_linked(run, roles))
 
 
 BATCHES = {"one_handed": one_handed_trial, "bimanual": bimanual_trial,
+           "linked": linked_trial,
            "obstacle": obstacle_trial, "infeasible": infeasible_trial}
 
 
@@ -257,7 +327,9 @@ def run_episode(config: Config, models: ReproductionModels, seed: int, out_dir: 
     from lfd_drake.seeds import rng as named_rng
 
     pl = sample_reproduction(named_rng(seed, "episode"), "bimanual")
-    kw = dict(placement=pl, mode="bimanual", primitive=models.primitives[0])
+    roles = _roles(models, 0, pl, seed)
+    kw = dict(placement=pl, mode="bimanual", primitive=models.primitives[0],
+              ranking=roles["ranking"])
     if record:
         from lfd_drake.systems.recording import Recording
 
@@ -269,7 +341,8 @@ def run_episode(config: Config, models: ReproductionModels, seed: int, out_dir: 
     figs = report.figure_demonstrations(models, out_dir / "fig_demonstrations.png")
     figs += report.figure_episode(run, out_dir / "fig_episode.png")
     metrics = analysis.primitive_metrics(models)
-    metrics.update({"episode": analysis.run_row(run), "figures": figs,
+    metrics.update({"episode": {**analysis.run_row(run), "ranking": roles["ranking"]},
+                    "figures": figs,
                     "model_files": models.save(out_dir)})
     return metrics
 
@@ -282,6 +355,7 @@ def evaluate(config: Config, models: ReproductionModels, ctx):
     n = int(ctx.n_trials or DEFAULT_TRIALS) * config.n_tutors
     outs = {}
     for batch, count in (("one_handed", n), ("bimanual", n),
+                         ("linked", config.linked_per_tutor * config.n_tutors),
                          ("obstacle", config.obstacle_per_tutor * config.n_tutors),
                          ("infeasible", config.infeasible_per_tutor * config.n_tutors)):
         outs[batch] = ctx.run(BATCHES[batch], config, count, batch=batch, models=models,

@@ -62,7 +62,8 @@ def run_row(run) -> dict:
             "transitions": run.transitions, "optimiser_ms": run.optimiser_ms,
             "error_xy_m": run.error_xy_m, "error_yaw_deg": run.error_yaw_deg,
             "sim_time_s": run.sim_time_s, "real_time_factor": run.real_time_factor,
-            "mode": run.mode, "first_collision": run.extra.get("first_collision"),
+            "mode": run.mode, "carried": getattr(run.plan, "carried", None),
+            "first_collision": run.extra.get("first_collision"),
             "plan_penetration_m": run.extra.get("penetration_m"),
             "carried_xyz": np.round(car[::4, :3], 4).tolist() if car is not None else [],
             "target_xyz": np.round(run.target_log[0, :3], 4).tolist()
@@ -79,7 +80,30 @@ def primitive_metrics(models) -> dict:
         "dtw_cost": float(np.mean([r["dtw_cost"] for r in per])),
         "n_components": float(np.mean([r["n_components"] for r in per])),
         "learn_ms": float(np.mean(models.learn_s) * 1e3) if models.learn_s else None,
-        "per_tutor": per, "high_variance_per_tutor": high}}
+        "per_tutor": per, "high_variance_per_tutor": high},
+        "teaching": teaching_metrics(models)}
+
+
+def teaching_metrics(models) -> dict:
+    """How part 1's perception saw the demonstrations and what it did to the primitive:
+    perceived fraction, roles from the saliency ranking, boundary error of the perceived
+    carry segments, and the perceived vs ground-truth primitive (RMSE of the GMR means)."""
+    info = getattr(models, "perception", None) or []
+    if not info:
+        return {"source": "ground_truth"}
+    demos = [d for t in info for d in t["demonstrations"]]
+    be = [d["boundary_s"] for d in demos if d.get("boundary_s") is not None]
+    cmp_ = [t["versus_ground_truth"] for t in info]
+
+    def mean(key):
+        return float(np.mean([c[key] for c in cmp_]))
+
+    return {"source": "perception", "n_demonstrations": len(demos),
+            "perceived_rate": float(np.mean([d["ok"] for d in demos])),
+            "roles_correct_rate": float(np.mean([d["roles_correct"] for d in demos])),
+            "boundary_error_s": float(np.mean(be)) if be else None,
+            "versus_ground_truth": {k: mean(k) for k in cmp_[0]},
+            "versus_ground_truth_per_tutor": cmp_}
 
 
 def _paired(rows_a, rows_b) -> dict:
@@ -95,6 +119,7 @@ def evaluation_metrics(config, models, rows: dict) -> dict:
     """All report.json metrics from the trial rows of the four batches."""
     one, bi, obs, inf = (rows.get(k, []) for k in ("one_handed", "bimanual", "obstacle",
                                                      "infeasible"))
+    linked = rows.get("linked", [])
     m = primitive_metrics(models)
 
     def pick(demos, weighting):
@@ -103,7 +128,7 @@ def evaluation_metrics(config, models, rows: dict) -> dict:
     hv, hu = pick("high_variance", "variance"), pick("high_variance", "uniform")
     ov, ou = pick("ordinary", "variance"), pick("ordinary", "uniform")
     feasible_rows = one + bi
-    all_rows = feasible_rows + obs + inf
+    all_rows = feasible_rows + linked + obs + inf
     opt = [r["optimiser_ms"] for r in all_rows]
     m.update({
         "reproduction": {"one_handed": summarise(one), "bimanual": summarise(bi)},
@@ -115,6 +140,11 @@ def evaluation_metrics(config, models, rows: dict) -> dict:
                        "asked_rate": rate(inf, "asked"),
                        "tried_anyway_success_rate": rate(inf),
                        "false_alarm_rate": rate(feasible_rows, "predicted_infeasible")},
+        "linked": {**summarise(linked), "moved_intended_rate": rate(linked, "moved_intended")
+                   if linked else None},
+        "saliency_roles_correct_rate": rate([r for r in feasible_rows + linked + inf
+                                             if "roles_correct" in r], "roles_correct")
+        if any("roles_correct" in r for r in feasible_rows + linked + inf) else None,
         "optimiser_ms": float(np.mean(opt)) if opt else None,
         "optimiser_ms_max": float(np.max(opt)) if opt else None,
         "closed_loop_real_time_factor": float(np.mean([r["real_time_factor"]
@@ -130,6 +160,7 @@ def evaluation_metrics(config, models, rows: dict) -> dict:
         "obstacle_better_than_uniform": bool(vw is not None and un is not None and vw > un),
         "optimiser_le_1s": bool(m["optimiser_ms_max"] is not None
                                 and m["optimiser_ms_max"] <= 1000.0)}
-    m.update({"trials_one_handed": one, "trials_bimanual": bi, "trials_obstacle": obs,
+    m.update({"trials_one_handed": one, "trials_bimanual": bi, "trials_linked": linked,
+              "trials_obstacle": obs,
               "trials_infeasible": inf})
     return m

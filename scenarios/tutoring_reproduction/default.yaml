@@ -11,10 +11,13 @@ high_demos: 2
 high_path_height_m: [0.28, 0.34]
 noise_m: 0.002
 noise_yaw: 0.01
+demo_source: perception
+demo_time_step_s: 0.004
 n_components: 0
 bic_candidates: [2, 3, 4, 5, 6, 7, 8]
 n_steps: 100
 obstacle_per_tutor: 4
+linked_per_tutor: 2
 infeasible_per_tutor: 2
 time_limit_s: 30.0
 final_hold_s: 1.2
@@ -34,3 +37,4 @@ optimizer:
   max_iter: 200
   finger_sphere: [0.0, 0.0, 0.02, 0.06]
   hand_sphere: [0.0, 0.0, 0.1, 0.07]
+  restart_lifts: [0.1, 0.2, 0.3]

@@ -59,11 +59,13 @@ class Run:
 
 def build_diagram(config, models, *, placement: dict, mode: str = "one_handed",
                   primitive="primitive", weighting: str = "variance",
-                  decision: int = 2, recording=None):
+                  decision: int = 2, ranking=(0, 1), recording=None):
     """Station + tutor commands + sequence layer + attractor planner + executor.
 
     ``primitive`` is a fitted MovementPrimitive or the name of an attribute of ``models``
-    holding one; ``decision`` the tutor's answer when asked (2 try anyway, 1 refrain)."""
+    holding one; ``decision`` the tutor's answer when asked (2 try anyway, 1 refrain);
+    ``ranking`` the blocks (0 red, 1 green) by saliency, most salient first, as the
+    robot's attention left them after the tutor's highlights (:mod:`.highlight`)."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
@@ -99,7 +101,8 @@ def build_diagram(config, models, *, placement: dict, mode: str = "one_handed",
     home = home_positions(plant, st.robot)
     execu = builder.AddNamedSystem("task_space_executor", TaskSpaceExecutor(
         plant, st.robot, st.grasp_frames, st.X_PB, home, period=h))
-    rank = builder.AddNamedSystem("ranking", ConstantVectorSource(np.array([0.0, 1.0])))
+    rank = builder.AddNamedSystem("ranking", ConstantVectorSource(
+        np.asarray(ranking, dtype=float)))
     builder.Connect(station.GetOutputPort("plant_state"), poses.get_input_port(0))
     builder.Connect(station.GetOutputPort("plant_state"), planner.GetInputPort("plant_state"))
     builder.Connect(poses.get_output_port(0), planner.GetInputPort("object_poses"))
@@ -146,7 +149,7 @@ def _collisions(pairs: set, robot_bodies: set) -> list:
 
 def simulate(config, models, *, placement: dict, mode: str = "one_handed",
              primitive="primitive", weighting: str = "variance", decision: int = 2,
-             recording=None) -> Run:
+             ranking=(0, 1), recording=None) -> Run:
     """Runs the interaction cycle from the tutor's command to the robot back at home."""
     from pydrake.systems.analysis import Simulator
 
@@ -157,7 +160,7 @@ def simulate(config, models, *, placement: dict, mode: str = "one_handed",
 
     diagram, h = build_diagram(config, models, placement=placement, mode=mode,
                                primitive=primitive, weighting=weighting, decision=decision,
-                               recording=recording)
+                               ranking=ranking, recording=recording)
     st, plant = h.station, h.plant
     sim = Simulator(diagram)
     root = sim.get_mutable_context()

@@ -21,6 +21,10 @@ class ReproductionModels:
             (lists of ``(T, 4)`` arrays), for the figures.
         tutors: Each tutor's parameters (dicts).
         learn_s: Wall time of DTW + GMM + GMR per primitive (s).
+        perception: Per tutor: how part 1's perception saw the demonstrations (one summary
+            per demonstration) and how the primitive learned from the perceived segments
+            differs from the one learned from the ground truth (empty when taught from
+            the ground truth).
     """
 
     primitives: list
@@ -29,6 +33,7 @@ class ReproductionModels:
     demos_high: list = field(default_factory=list)
     tutors: list = field(default_factory=list)
     learn_s: list = field(default_factory=list)
+    perception: list = field(default_factory=list)
 
     def save(self, out_dir) -> list[str]:
         """``primitive_<i>.npz`` / ``primitive_high_<i>.npz`` per tutor + ``tutors.json``."""
@@ -41,7 +46,8 @@ class ReproductionModels:
                 p.save(out_dir / f"{kind}_{i}.npz")
                 files.append(f"{kind}_{i}.npz")
         (out_dir / "tutors.json").write_text(json.dumps(
-            {"tutors": self.tutors, "learn_s": self.learn_s}, indent=1) + "\n")
+            {"tutors": self.tutors, "learn_s": self.learn_s,
+             "perception": self.perception}, indent=1) + "\n")
         return files + ["tutors.json"]
 
     @classmethod
@@ -56,4 +62,5 @@ class ReproductionModels:
                                for i in range(n)],
                    primitives_high=[MovementPrimitive.load(out_dir / f"primitive_high_{i}.npz")
                                     for i in range(n)],
-                   tutors=meta["tutors"], learn_s=meta["learn_s"])
+                   tutors=meta["tutors"], learn_s=meta["learn_s"],
+                   perception=meta.get("perception", []))

@@ -98,6 +98,23 @@ def _pct(v) -> str:
     return "-" if v is None else f"{100 * v:.0f} %"
 
 
+def _teaching(t: dict) -> str:
+    if t.get("source") != "perception":
+        return "Demonstrations: the tutor scripts' ground-truth carry segments."
+    v = t["versus_ground_truth"]
+    be = t.get("boundary_error_s")
+    return (f"{t['n_demonstrations']} demonstrations simulated in the tutoring scene and "
+            f"perceived (tracker, object memory, nearest-point segmentation, saliency): "
+            f"segment found in {_pct(t['perceived_rate'])}, roles (most salient = carried, "
+            f"second = target) correct in {_pct(t['roles_correct_rate'])}, segment "
+            f"boundary error {'-' if be is None else f'{be:.2f} s'}. Primitive from the "
+            f"perceived segments vs the one from the ground-truth carries of the same runs: "
+            f"mean-trajectory RMSE {100 * v['mean_rmse_m']:.1f} cm and "
+            f"{v['mean_rmse_yaw_deg']:.1f} deg, end point {100 * v['end_error_m']:.1f} cm "
+            f"apart, mean GMR std {100 * v['std_m_perceived']:.1f} vs "
+            f"{100 * v['std_m_truth']:.1f} cm.")
+
+
 def markdown(config, metrics: dict) -> str:
     """Tables beside the paper's (qualitative) results and the issue's goals."""
     if "reproduction" not in metrics:  # a run_episode's metrics
@@ -118,8 +135,16 @@ def markdown(config, metrics: dict) -> str:
                      f"{_pct(s.get('stacked_rate'))} | {_pct(s.get('dropped_rate'))} | "
                      f"{_pct(s.get('collision_rate'))} | "
                      f"{'-' if med is None else f'{1000 * med:.1f} mm'} |")
+    lk = metrics.get("linked") or {}
+    if lk.get("n"):
+        lines.append(f"| linked (green highlighted, carried onto red) | {lk['n']} | "
+                     f"{_pct(lk['success_rate'])} | {_pct(lk.get('stacked_rate'))} | "
+                     f"{_pct(lk.get('dropped_rate'))} | {_pct(lk.get('collision_rate'))} | "
+                     f"moved the highlighted block: {_pct(lk.get('moved_intended_rate'))} |")
     lines += ["", "Paper (§IV-B): the robot stacks bimanually after one-handed "
-              "demonstrations (one qualitative trial). Goal: >= 90 % each.", "",
+              "demonstrations (one qualitative trial). Goal: >= 90 % each. Roles from the "
+              "robot's saliency after the tutor's highlights correct in "
+              f"{_pct(metrics.get('saliency_roles_correct_rate'))} of the trials.", "",
               "## Obstacle on the straight path (collision-free success)", "",
               "| demonstrations | variance-weighted | uniform | only v-w / only uniform "
               "| McNemar p |", "|---|---|---|---|---|"]
@@ -136,10 +161,13 @@ def markdown(config, metrics: dict) -> str:
               f"{inf['n']}; asked the tutor: {_pct(inf['asked_rate'])}; told to try anyway, "
               f"succeeded: {_pct(inf['tried_anyway_success_rate'])}. False alarms on the "
               f"feasible placements: {_pct(inf['false_alarm_rate'])}.", "",
-              "## Primitive and timing", "",
+              "## Teaching through part 1's perception", "",
+              _teaching(metrics.get("teaching") or {}),
+              "", "## Primitive and timing", "",
               f"DTW cost to the medoid (mean over tutors): {pr['dtw_cost']:.3f}; GMM "
-              f"components (BIC): {pr['n_components']:.1f}; learning (DTW + GMM + GMR, 5 "
-              f"demonstrations): {pr['learn_ms'] or 0:.0f} ms. Optimiser per plan: "
+              f"components (BIC): {pr['n_components']:.1f}; learning (DTW + GMM + GMR, "
+              f"{config.demos_per_tutor} demonstrations): {pr['learn_ms'] or 0:.0f} ms. "
+              f"Optimiser per plan: "
               f"{metrics['optimiser_ms']:.0f} ms mean, {metrics['optimiser_ms_max']:.0f} ms "
               f"max (goal <= 1 s). Closed-loop real-time factor: "
               f"{metrics['closed_loop_real_time_factor']:.2f}.", "",

@@ -87,3 +87,21 @@ def test_observation_memory_validates_and_freezes():
     mem.unfreeze()
     mem.add(c, c[-1])
     assert len(mem) == 2
+
+
+def test_observation_memory_anchors_the_relative_yaw_at_the_end():
+    # two cubes: the relative yaw is defined modulo a quarter turn. A demonstration that
+    # starts just past +pi/4 (seen as -0.70 rad or, with tracking noise, +0.78 rad) and is
+    # turned square onto the target must end at 0 either way, not a quarter turn apart.
+    mem = ObservationMemory(min_samples=5, yaw_period=np.pi / 2)
+    target = np.array([0.7, 0.0, 0.775, 0.0])
+    n = 20
+    for start in (-0.70, 0.78):
+        turn = (0.0 - start) if start < 0 else (np.pi / 2 - start)
+        yaw = start + turn * np.linspace(0.0, 1.0, n)
+        c = np.column_stack([np.linspace(0.5, 0.7, n), np.zeros(n), np.full(n, 0.825), yaw])
+        rel = mem.add(c, target)
+        assert rel[-1, 3] == pytest.approx(0.0, abs=1e-12)
+        assert np.all(np.abs(np.diff(rel[:, 3])) < 0.1)  # continuous
+    # the second one starts at 0.78 - pi/2 = -0.79 rad: both turn by about +0.7 rad
+    np.testing.assert_allclose(mem.trajectories[1][0, 3], 0.78 - np.pi / 2, atol=1e-12)

@@ -53,8 +53,19 @@ def test_teach_learns_one_primitive_per_tutor_and_files_round_trip(quick, tmp_pa
     assert len(models.primitives) == len(models.primitives_high) == config.n_tutors
     p = models.primitives[0]
     assert 2 <= p.n_components_ <= 8 and p.dtw_cost_ > 0
-    # the primitive ends with the carried block on the target (relative z = 5 cm)
-    np.testing.assert_allclose(p.mean_[-1, :3], [0.0, 0.0, 0.052], atol=0.006)
+    # taught through part 1's perception: every demonstration's carry segment was found,
+    # the saliency gave the roles, and the segments are close to the ground truth
+    info = models.perception[0]
+    demos = info["demonstrations"]
+    assert len(demos) == config.demos_per_tutor + config.high_demos
+    assert all(d["ok"] and d["roles_correct"] for d in demos)
+    assert all(d["boundary_s"] < 0.6 for d in demos)
+    vs = info["versus_ground_truth"]
+    assert vs["end_error_m"] < 0.03 and vs["mean_rmse_m"] < 0.08
+    # the primitive ends with the carried block on the target (relative z 5 cm; the
+    # perceived end is biased upwards by the occluding hand, within 2 cm)
+    np.testing.assert_allclose(p.mean_[-1, :2], [0.0, 0.0], atol=0.01)
+    assert 0.045 < p.mean_[-1, 2] < 0.075
     # the high set varies more in height half-way than the ordinary one
     mid = p.n_steps // 2
     assert models.primitives_high[0].std_()[mid - 10:mid + 10, 2].max() > \
@@ -86,6 +97,28 @@ def test_a_block_off_the_table_aborts_cleanly(quick):
                      primitive=models.primitives[0])
     assert run.aborted and run.final_state == "idle" and not run.success
     assert run.predicted_infeasible  # and it was predicted: the target is out of reach
+
+
+def test_the_robots_saliency_after_the_highlights_decides_the_roles():
+    from lfd_drake.partners.tutor import TutorParams
+    from lfd_drake.scenarios.tutoring_reproduction.highlight import highlight_ranking
+
+    pl = sample_reproduction(np.random.default_rng(2), "one_handed")
+    for carried, target in (("red_block", "green_block"), ("green_block", "red_block")):
+        r = highlight_ranking(pl["poses"], [target, carried], TutorParams(),
+                              np.random.default_rng(5))
+        assert (r["carried"], r["target"]) == (carried, target)
+        i = ("red_block", "green_block").index(carried)
+        assert r["ranking"][0] == i and r["saliency"][i] > r["saliency"][1 - i]
+
+
+def test_ground_truth_source_and_bad_source():
+    with pytest.raises(ValueError, match="demo_source"):
+        S.Config(demo_source="oracle")
+    config = S.Config(n_tutors=1, demos_per_tutor=3, high_demos=1,
+                      demo_source="ground_truth")
+    models = S.teach(config, 0, progress=False)
+    assert models.perception == [] and len(models.primitives) == 1
 
 
 def test_stack_verdict_needs_the_rest_window():

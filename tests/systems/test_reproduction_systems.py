@@ -198,9 +198,16 @@ def test_tutor_commands_answer_when_asked():
         TutorCommands(2)
 
 
-def test_stacked_blocks_rest_on_each_other_and_poses_are_read():
+@pytest.mark.parametrize("hydroelastic", [False, True])
+def test_stacked_blocks_rest_on_each_other_and_poses_are_read(hydroelastic):
     d, st = MakeReproductionStation({"red_block": [0.66, 0.0, 0.0],
-                                     "green_block": [0.66, 0.0, 0.0]})
+                                     "green_block": [0.66, 0.0, 0.0]},
+                                    hydroelastic=hydroelastic)
+    # the one tutoring scene of part 1 (its table, its corner-sphere blocks, no stick)
+    names = {st.plant.GetModelInstanceName(i) for i in st.instances.values()}
+    assert "stick" not in names and {"red_block", "green_block", "tutoring_table"} <= names
+    assert st.bodies["red_block"].name() == ("block_red" if hydroelastic
+                                             else "tutoring_block_red")
     builder = DiagramBuilder()
     station = builder.AddSystem(d)
     poses = builder.AddSystem(BlockPoses(st.plant, st.bodies))
@@ -218,7 +225,7 @@ def test_stacked_blocks_rest_on_each_other_and_poses_are_read():
     plant.SetFreeBodyPose(pc, st.bodies["red_block"], RigidTransform([0.66, 0.0, 0.976]))
     sim.AdvanceTo(0.5)
     p = poses.get_output_port(0).Eval(poses.GetMyContextFromRoot(sim.get_context()))
-    # hydroelastic blocks: the red one rests 5 cm above the green one (point contact
-    # would let it sink through)
+    # corner-sphere blocks (point contact) or compliant hydroelastic cubes: the red one
+    # rests 5 cm above the green one (plain cubes with point contact sink through)
     assert p[2] == pytest.approx(0.975, abs=1e-3) and p[6] == pytest.approx(0.925, abs=1e-3)
     np.testing.assert_allclose(p[:2], p[4:6], atol=2e-3)

@@ -173,3 +173,21 @@ def test_the_stick_turns_about_the_grasped_end():
     moved_centre = np.linalg.norm(truth[i1, :2] - truth[i0, :2])
     assert moved_centre > 1.5 * moved_end
     assert truth[-1, 2] == pytest.approx(0.9125, abs=0.003)  # back on the table
+
+
+def test_add_tutoring_scene_objects_and_model_overrides():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from lfd_drake.partners.tutor import Placement
+    from lfd_drake.systems.stations.tutoring import add_tutoring_scene
+
+    plant = MultibodyPlant(0.01)
+    pl = Placement(poses={"red_block": [0.6, 0.2, 0.0], "green_block": [0.6, -0.1, 0.0],
+                          "stick": [0.8, 0.0, 0.0]}, obstacle=[0.6, 0.05])
+    inst = add_tutoring_scene(plant, pl, objects=("red_block", "green_block"),
+                              models={"green_block": "block_green"})
+    assert set(inst) == {"table", "red_block", "green_block", "obstacle"}
+    assert plant.HasBodyNamed("tutoring_block_red", inst["red_block"])
+    assert plant.HasBodyNamed("block_green", inst["green_block"])
+    with pytest.raises(ValueError, match="unknown objects"):
+        add_tutoring_scene(MultibodyPlant(0.01), pl, objects=("blue_block",))

@@ -220,6 +220,17 @@ class AttractorOptimizer:
             they get the same collision costs, except against shapes marked
             ``object_only`` (e.g. the table and the block the object is put on, which only
             the object itself can touch).
+        restart_lifts: Heights (m) of further starts, tried in order only while the plan
+            still penetrates a shape by more than ``collision_tolerance``: L-BFGS-B from
+            the attractors fitted to the mean is a local method, and when the mean runs
+            straight through an obstacle the penetration gradient of each sample points to
+            the box face nearest to it (front samples backwards, rear ones forwards), so
+            the path folds inside the box instead of going over it (measured: residual
+            penetrations of 2-13 cm). A restart starts from the mean lifted by
+            ``h sin(pi s)`` (``s`` the normalised time; the same profile for both
+            weightings, so the comparison stays a comparison of costs); the plan with the
+            lowest total cost over the tried starts is kept, stopping at the first start
+            whose result is collision-free.
     """
 
     def __init__(self, n_attractors: int = 20, stiffness: float = 100.0,
@@ -227,7 +238,7 @@ class AttractorOptimizer:
                  similarity_weight: float = 1.0, collision_weight: float = 1e5,
                  kinematics_weight: float = 1.0, object_radius: float = 0.025,
                  variance_floor: float = 0.002, collision_tolerance: float = 0.005,
-                 max_iter: int = 200, extra_spheres=()):
+                 max_iter: int = 200, extra_spheres=(), restart_lifts=()):
         self.n_attractors = n_attractors
         self.stiffness = stiffness
         self.damping = damping
@@ -240,6 +251,7 @@ class AttractorOptimizer:
         self.collision_tolerance = collision_tolerance
         self.max_iter = max_iter
         self.extra_spheres = extra_spheres
+        self.restart_lifts = tuple(float(h) for h in restart_lifts)
 
     def precisions(self, cov) -> np.ndarray:
         """``(T, D, D)`` weights ``W_k`` of the similarity term for this ``weighting``."""
@@ -330,14 +342,31 @@ class AttractorOptimizer:
                 gX += wq * np.asarray(gq, dtype=float)
             return js + wc * jc + wq * jq, (dyn.M.T @ gX).ravel(), (js, wc * jc, wq * jq)
 
-        a0 = dyn.initial_attractors(mu, x0)
-        with threadpool_limits(1):  # small matrices: threads only add contention
-            res = minimize(lambda a: evaluate(a)[:2], a0.ravel(), jac=True, method="L-BFGS-B",
-                           options={"maxiter": self.max_iter})
-        A = res.x.reshape(self.n_attractors, TASK_DIM)
-        X = dyn.rollout(A, x0)
-        total, _, (js, jc, jq) = evaluate(res.x)
-        _, _, pen, worst = self.collision(X[:, :3], shapes)
+        def solve(target):
+            a0 = dyn.initial_attractors(target, x0)
+            with threadpool_limits(1):  # small matrices: threads only add contention
+                res = minimize(lambda a: evaluate(a)[:2], a0.ravel(), jac=True,
+                               method="L-BFGS-B", options={"maxiter": self.max_iter})
+            A = res.x.reshape(self.n_attractors, TASK_DIM)
+            X = dyn.rollout(A, x0)
+            total, _, terms = evaluate(res.x)
+            _, _, pen, worst = self.collision(X[:, :3], shapes)
+            return total, A, X, terms, pen, worst, int(res.nit)
+
+        best = solve(mu)
+        n_iter = best[-1]
+        if shapes and best[4] > self.collision_tolerance:
+            bump = np.sin(np.pi * np.linspace(0.0, 1.0, T))
+            for h in self.restart_lifts:
+                lifted = mu.copy()
+                lifted[:, 2] += h * bump
+                cand = solve(lifted)
+                n_iter += cand[-1]
+                if cand[0] < best[0]:
+                    best = cand
+                if cand[4] <= self.collision_tolerance:
+                    break
+        total, A, X, (js, jc, jq), pen, worst, _ = best
         reasons = []
         if pen > self.collision_tolerance:
             reasons.append(f"collision with {worst} ({pen * 1000:.1f} mm)")
@@ -349,4 +378,4 @@ class AttractorOptimizer:
                     times=np.arange(T) * dt, cost=float(total),
                     terms={"similarity": js, "collision": jc, "kinematics": jq},
                     penetration=pen, shape=worst, predicted_infeasible=bool(reasons),
-                    reasons=reasons, n_iter=int(res.nit), wall_s=time.perf_counter() - start)
+                    reasons=reasons, n_iter=n_iter, wall_s=time.perf_counter() - start)

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ObservationMemory", "check_trajectory", "relative_pose", "rotate_covariance",
-           "to_world", "wrap_angle", "wrap_period", "TASK_DIM"]
+__all__ = ["ObservationMemory", "adapt_start", "check_trajectory", "relative_pose",
+           "rotate_covariance", "to_world", "wrap_angle", "wrap_period", "TASK_DIM"]
 
 #: Task-space dimension: relative x, y, z (m) and yaw (rad).
 TASK_DIM = 4
@@ -141,8 +141,14 @@ class ObservationMemory:
         if tt.shape != (len(c),) or np.any(np.diff(tt) <= 0):
             raise ValueError(f"t must be increasing with {len(c)} samples, got {tt.shape}")
         rel = relative_pose(c, tg, self.yaw_period)
-        # unwrap yaw along the demonstration so a turn through the period stays continuous
+        # unwrap yaw along the demonstration so a turn through the period stays continuous,
+        # then shift it by whole periods so that its END lies in (-period/2, period/2]: the
+        # end is the relation all demonstrations share (one block square on the other);
+        # anchored at the start instead, a demonstration starting near +-period/2 ended a
+        # whole quarter turn away from the others and the GMR mean's end yaw was their
+        # average (measured: 16-18 deg yaw errors of the stacks of one tutor)
         rel[:, 3] = np.unwrap(rel[:, 3], period=self.yaw_period)
+        rel[:, 3] -= self.yaw_period * np.round(rel[-1, 3] / self.yaw_period)
         self.trajectories.append(rel)
         self.times.append(tt - tt[0])
         return rel
@@ -155,3 +161,69 @@ class ObservationMemory:
 
     def clear(self) -> None:
         self.trajectories, self.times, self.frozen = [], [], False
+
+
+def adapt_start(mean, cov, x0, fraction: float = 1.0, max_scale: float = 3.0,
+                min_radius: float = 0.02, end_min_z: float | None = None,
+                over_target_xy: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The primitive's relative mean and covariance mapped so that the movement starts
+    where the carried object really is (``x0``, relative to the target like ``mean``).
+
+    Documented choice (the paper leaves it open): in the horizontal plane the relative
+    path is rotated and scaled about the target (the end, the stacking relation, is a
+    fixed point) so that its start lands on ``x0``, i.e. multiplied by the complex ratio
+    ``x0 / mean[0]`` (scale clipped to ``[1/max_scale, max_scale]``; unchanged when the
+    mean starts within ``min_radius`` of the target); the covariance's horizontal block
+    is rotated and scaled with it. Heights get the start offset added with a weight
+    falling from 1 to 0 by a minimum-jerk profile over the first ``fraction`` of the
+    movement. Without it the similarity term pulls the plan from where the block is
+    straight to the demonstrations' start, which for a placement wider apart than the
+    tutor's lies inside the obstacle of experiment 3; a decaying additive offset in the
+    plane instead (tried) makes the block come down beside the target.
+
+    ``end_min_z``: the lowest relative height the movement may end at (the carried object
+    resting on the target: the sum of their half heights from the object memory's shapes,
+    plus a small drop). A mean ending lower (perceived demonstrations end up to 5 mm low:
+    tracker latency and occlusion) is raised by the missing height with a weight rising
+    from 0 to 1 by a minimum-jerk profile over the movement; measured without it: the
+    held block pressed into the target and pushed it away (4 of 4 stacks of one tutor).
+    ``over_target_xy``: samples whose horizontal offset from the target is within this
+    (both coordinates; the two footprints overlap) are kept at least at ``end_min_z``: a
+    perceived approach that comes in low from the side otherwise dips into the target
+    before it rises to the end (measured: 6.5 mm planned penetration, the same tutor).
+
+    Args:
+        mean: ``(T, 4)`` relative mean; ``cov``: ``(T, 4, 4)``.
+        x0: ``(4,)`` the carried object's relative pose now.
+        fraction: Share of the movement over which the height offset decays.
+        max_scale, min_radius, end_min_z, over_target_xy: See above.
+
+    Returns:
+        ``(mean, cov)`` adapted (new arrays).
+    """
+    mu = np.array(mean, dtype=float)
+    cv = np.array(cov, dtype=float)
+    x0 = np.asarray(x0, dtype=float)
+    p0 = complex(mu[0, 0], mu[0, 1])
+    q0 = complex(x0[0], x0[1])
+    if abs(p0) >= min_radius and abs(q0) >= min_radius:
+        c = q0 / p0
+        scale = float(np.clip(abs(c), 1.0 / max_scale, max_scale))
+        ang = float(np.angle(c))
+        ca, sa = np.cos(ang), np.sin(ang)
+        R = np.array([[ca, -sa], [sa, ca]]) * scale
+        mu[:, :2] = mu[:, :2] @ R.T
+        A = np.eye(TASK_DIM)
+        A[:2, :2] = R
+        cv = A @ cv @ A.T
+    if fraction > 0.0:
+        s = np.clip(np.linspace(0.0, 1.0, len(mu)) / float(fraction), 0.0, 1.0)
+        w = 1.0 - s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+        mu[:, 2] += w * (x0[2] - mu[0, 2])
+    if end_min_z is not None and mu[-1, 2] < end_min_z:
+        s = np.linspace(0.0, 1.0, len(mu))
+        mu[:, 2] += (end_min_z - mu[-1, 2]) * s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
+    if end_min_z is not None and over_target_xy is not None:
+        over = np.max(np.abs(mu[:, :2]), axis=1) < over_target_xy
+        mu[over, 2] = np.maximum(mu[over, 2], end_min_z)
+    return mu, cv

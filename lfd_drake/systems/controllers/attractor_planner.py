@@ -10,10 +10,11 @@ the task-frame targets for :class:`~.task_space_executor.TaskSpaceExecutor`:
   :func:`~lfd_drake.learning.primitives.body_schema.link_objects`), and -- in parallel with
   the grasp, for the *predicted* state with the block(s) in hand -- optimises the attractor
   sequence (:class:`~lfd_drake.learning.primitives.attractor.AttractorOptimizer`) on the
-  learned primitive mapped to the target's pose, with the table, the target block and the
-  obstacle as analytic boxes, a reach cost (:class:`ReachModel`) and an inverse-kinematics
-  check with the joint limits on waypoints (:class:`IKFeasibility`): the infeasibility
-  prediction;
+  learned primitive mapped to the target's pose (its start moved to the block's actual
+  start, :func:`~lfd_drake.learning.primitives.taskspace.adapt_start`), with the table,
+  the target block and the obstacle as analytic boxes, a reach cost
+  (:class:`ReachModel`) and an inverse-kinematics check with the joint limits on
+  waypoints (:class:`IKFeasibility`): the infeasibility prediction;
 * ``grasping``: min-jerk approach above the block(s), descent, gripper closing; a block
   counts as grasped (body schema: the task frame becomes the block) once the gripper has
   been closed 0.3 s with the block centre within 1.5 cm of the grasp frame;
@@ -52,6 +53,8 @@ from lfd_drake.learning.primitives.attractor import AttractorOptimizer, Box
 from lfd_drake.learning.primitives.body_schema import link_objects
 from lfd_drake.learning.primitives.sequence import EVENTS, MODES, STATES
 from lfd_drake.learning.primitives.taskspace import (
+    adapt_start,
+    relative_pose,
     rotate_covariance,
     to_world,
     wrap_angle,
@@ -87,9 +90,11 @@ class PlannerParams:
     reach_radius: float = 0.74
     ik_waypoints: int = 10
     obstacle_margin: float = 0.03
+    start_blend: float = 1.0
+    stack_clearance: float = 0.003
     goal_tolerance: float = 0.01
     table_top_z: float = 0.90
-    table_center_xy: tuple = (0.95, 0.0)
+    table_center_xy: tuple = (0.90, 0.0)
     table_half_xy: tuple = (0.40, 0.60)
     block_half: float = 0.025
 
@@ -334,8 +339,12 @@ class AttractorPlanner(LeafSystem):
             rp.k[hold] = quarter_turn([xt[3], meeting[3]],
                                       [natural_yaw(self._shoulder[hold], xt),
                                        natural_yaw(self._shoulder[hold], meeting)])
-        mean = to_world(prim.mean_, meeting)
-        cov = rotate_covariance(prim.cov_, float(meeting[3]))
+        mean_rel, cov_rel = adapt_start(prim.mean_, prim.cov_, relative_pose(xc, meeting),
+                                        p.start_blend,
+                                        end_min_z=2 * p.block_half + p.stack_clearance,
+                                        over_target_xy=2 * p.block_half + 0.005)
+        mean = to_world(mean_rel, meeting)
+        cov = rotate_covariance(cov_rel, float(meeting[3]))
         dt = prim.duration_ * p.time_scale / (prim.n_steps - 1)
         shapes = list(self._shapes) + [Box(tuple(meeting[:3]), (p.block_half,) * 3,
                                            float(meeting[3]), name="target_block",

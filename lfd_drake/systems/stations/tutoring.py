@@ -65,8 +65,14 @@ HEAD_DEFAULT = (0.0, 0.55)
 
 
 def add_tutoring_scene(plant: MultibodyPlant, placement: Placement | None = None, *,
-                       obstacle: bool | None = None) -> dict:
+                       obstacle: bool | None = None, objects=OBJECTS,
+                       models: dict | None = None) -> dict:
     """Adds the table, the blocks, the stick (free bodies) and the obstacle to ``plant``.
+
+    The one scene of both tutoring scenarios: the tutor demonstrates in it
+    (:func:`MakeTutoringStation`) and the robot reproduces in it
+    (:func:`~lfd_drake.systems.stations.tutoring_reproduction.MakeReproductionStation`,
+    which leaves the stick out and may place the obstacle).
 
     Args:
         plant: Not finalized.
@@ -74,16 +80,23 @@ def add_tutoring_scene(plant: MultibodyPlant, placement: Placement | None = None
             free-body poses are set from it (resting on the table).
         obstacle: Add the yellow obstacle (welded on the table at ``placement.obstacle``);
             default: when ``placement.obstacle`` is given.
+        objects: The free objects to add (default all of
+            :data:`~lfd_drake.partners.tutor.OBJECTS`).
+        models: Object name -> model name overrides of :data:`MODEL_OF`.
 
     Returns:
-        ``{"table", "red_block", "green_block", "stick"[, "obstacle"]}`` model instances.
+        ``{"table", <objects>...[, "obstacle"]}`` model instances.
     """
     placement = placement if placement is not None else Placement()
+    model_of = {**MODEL_OF, **(models or {})}
+    unknown = [n for n in objects if n not in OBJECTS]
+    if unknown:
+        raise ValueError(f"unknown objects {unknown}; expected a subset of {OBJECTS}")
     out = {"table": add_model(plant, "tutoring_table",
                               X_PB=RigidTransform([*TABLE_CENTRE_XY, 0.0]))}
-    for name in OBJECTS:
+    for name in objects:
         x, y, z, yaw = placement.pose_xyzyaw(name)
-        out[name] = add_model(plant, MODEL_OF[name], instance_name=name,
+        out[name] = add_model(plant, model_of[name], instance_name=name,
                               X_PB=RigidTransform(RollPitchYaw(0, 0, yaw), [x, y, z + 1e-4]))
     use_obstacle = placement.obstacle is not None if obstacle is None else obstacle
     if use_obstacle:

@@ -35,7 +35,8 @@ from lfd_drake.systems.models import add_model
 __all__ = ["ARM_JOINTS", "BLOCKS", "BLOCK_HALF", "BlockPoses", "HOME_POSTURE",
            "MakeReproductionStation", "ReproductionStation", "TABLE_TOP_Z", "TABLE_X",
            "TutorCommands", "add_reproduction_scene", "deactivate_welds", "grasp_contact",
-           "grasp_frame_name", "home_positions", "nearest_weld"]
+           "grasp_frame_name", "home_positions", "nearest_weld", "HYDROELASTIC_MODELS",
+           "BLOCK_MODELS", "use_hydroelastic_blocks"]
 
 #: The two blocks of the scene (the stick of part 1 is not part of this scene).
 BLOCKS = ("red_block", "green_block")
@@ -47,8 +48,9 @@ ARM_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 #: with yaw 0 w2 sits at 2.91 of its 3.06 rad limit and a grasp turned by +0.3 rad is
 #: out of reach of differential IK).
 HOME_POSTURE = (0.4055, -1.2933, 0.3803, 1.8293, -0.1036, 1.0729, 0.0377)
-#: Table centre x (m; the table is 0.80 deep, 1.20 wide) and the top's height.
-TABLE_X = 0.95
+#: Table centre x (m; the table is 0.80 deep, 1.20 wide; part 1's TABLE_CENTRE_XY) and
+#: the top's height.
+TABLE_X = 0.90
 TABLE_TOP_Z = 0.90
 TABLE_DEPTH, TABLE_WIDTH = 0.80, 1.20
 #: Half side of a block (m).
@@ -56,8 +58,10 @@ BLOCK_HALF = 0.025
 #: The obstacle: footprint half side and height (m).
 OBSTACLE_HALF, OBSTACLE_HEIGHT = 0.075, 0.20
 _MIRROR = {"s0", "e0", "w0", "w2"}
-#: Block name -> model name.
-BLOCK_MODELS = {"red_block": "block_red", "green_block": "block_green"}
+#: Block name -> model name (part 1's corner-sphere blocks; :data:`HYDROELASTIC_MODELS`
+#: the plain cubes for the hydroelastic variant).
+BLOCK_MODELS = {"red_block": "tutoring_block_red", "green_block": "tutoring_block_green"}
+HYDROELASTIC_MODELS = {"red_block": "block_red", "green_block": "block_green"}
 
 
 def grasp_frame_name(plant, robot, side: str) -> str:
@@ -66,27 +70,29 @@ def grasp_frame_name(plant, robot, side: str) -> str:
     return name if plant.HasFrameNamed(name, robot) else f"{side}_gripper_frame"
 
 
-def add_reproduction_scene(plant, placement: dict, obstacle_xy=None) -> dict:
-    """Table, the two blocks (free bodies resting at ``placement``) and the obstacle.
+def add_reproduction_scene(plant, placement: dict, obstacle_xy=None,
+                           hydroelastic: bool = False) -> dict:
+    """The tutoring scene of part 1 (:func:`~lfd_drake.systems.stations.tutoring.
+    add_tutoring_scene`: the same table at the same place, the same corner-sphere blocks)
+    without the stick, with the blocks resting at ``placement`` and the optional obstacle.
 
     Args:
         plant: Not finalized.
         placement: Block name -> ``[x, y, yaw]`` on the table top.
         obstacle_xy: ``[x, y]`` of the obstacle's footprint centre, or None.
+        hydroelastic: Use the plain ``block_red`` / ``block_green`` cubes instead (made
+            compliant hydroelastic by :func:`use_hydroelastic_blocks` after Finalize).
 
     Returns:
         Name -> model instance (``table``, the blocks, ``obstacle`` if placed).
     """
-    inst = {"table": add_model(plant, "tutoring_table", X_PB=RigidTransform([TABLE_X, 0, 0]))}
-    for name in BLOCKS:
-        x, y, yaw = (float(v) for v in placement[name])
-        inst[name] = add_model(plant, BLOCK_MODELS[name],
-                               X_PB=RigidTransform(RotationMatrix.MakeZRotation(yaw),
-                                                   [x, y, TABLE_TOP_Z + BLOCK_HALF]))
-    if obstacle_xy is not None:
-        inst["obstacle"] = add_model(plant, "obstacle", X_PB=RigidTransform(
-            [float(obstacle_xy[0]), float(obstacle_xy[1]), TABLE_TOP_Z]))
-    return inst
+    from lfd_drake.partners.tutor import Placement
+    from lfd_drake.systems.stations.tutoring import add_tutoring_scene
+
+    pl = Placement(poses={n: [float(v) for v in placement[n]] for n in BLOCKS},
+                   obstacle=None if obstacle_xy is None else [float(v) for v in obstacle_xy])
+    return add_tutoring_scene(plant, pl, objects=BLOCKS,
+                              models=HYDROELASTIC_MODELS if hydroelastic else None)
 
 
 @dataclass
@@ -155,8 +161,9 @@ def home_positions(plant, robot) -> dict[str, float]:
 
 def MakeReproductionStation(placement: dict, *, obstacle_xy=None, time_step: float = 2e-3,
                             robot_model: str = "baxter_head_tilt", gravity_period: float = 0.01,
-                            recording=None):
-    """The reproduction scene as one Diagram.
+                            hydroelastic: bool = False, recording=None):
+    """The reproduction scene as one Diagram (``hydroelastic``: see
+    :func:`add_reproduction_scene`).
 
     .. pydrake_system::
 
@@ -174,11 +181,12 @@ def MakeReproductionStation(placement: dict, *, obstacle_xy=None, time_step: flo
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step)
     robot = add_model(plant, robot_model, X_PB=RigidTransform([0.0, 0.0, 0.93]))
-    inst = add_reproduction_scene(plant, placement, obstacle_xy)
+    inst = add_reproduction_scene(plant, placement, obstacle_xy, hydroelastic)
     inst["robot"] = robot
     for name, q in home_positions(plant, robot).items():
         plant.GetJointByName(name, robot).set_default_positions([q])
-    bodies = {b: plant.GetBodyByName(BLOCK_MODELS[b], inst[b]) for b in BLOCKS}
+    models = HYDROELASTIC_MODELS if hydroelastic else BLOCK_MODELS
+    bodies = {b: plant.GetBodyByName(models[b], inst[b]) for b in BLOCKS}
     frames, welds, X_PB, fingers = {}, {}, {}, {}
     for k in range(4):
         X_PB[k] = RigidTransform(RotationMatrix.MakeXRotation(np.pi)
@@ -193,7 +201,8 @@ def MakeReproductionStation(placement: dict, *, obstacle_xy=None, time_step: flo
                     frame.body(), frame.GetFixedPoseInBodyFrame() @ X_PB[k], bodies[b],
                     RigidTransform())
     plant.Finalize()
-    use_hydroelastic_blocks(plant, scene_graph, inst)
+    if hydroelastic:
+        use_hydroelastic_blocks(plant, scene_graph, inst)
     grav = builder.AddNamedSystem("gravity_compensation", GravityCompensation(
         plant, robot, period=gravity_period))
     builder.Connect(plant.get_state_output_port(robot), grav.get_input_port(0))
