@@ -31,11 +31,20 @@ from lfd_drake.config import resolve_types
 from lfd_drake.learning.gp.adaptation import AdaptationParams
 from lfd_drake.learning.gp.envelope import EnvelopeParams
 from lfd_drake.partners.guidance import GUIDANCE_KINDS
+from lfd_drake.seeds import rng as _rng
 from lfd_drake.systems.controllers.walking_gait import GaitParams, SensorNoise
 
 from . import analysis, report
 from .analysis import KIND_BEHAVIOUR
-from .episode import BEHAVIOUR_MODES, Handles, build_diagram, simulate, training_schedule
+from .episode import (
+    BEHAVIOUR_MODES,
+    Handles,
+    build_diagram,
+    mask_params,
+    simulate,
+    training_schedule,
+    validation_schedule,
+)
 from .models import WalkingModels
 
 __all__ = ["Handles", "build_diagram"]
@@ -71,6 +80,13 @@ class Config:
         cv_folds: Table I folds. cv_max_samples: samples (evenly thinned) in Table I.
         samples_grid: Training sizes of the RMSE-vs-samples curve.
         false_alarms_per_min: Target of the envelope (and raw-CoP) calibration.
+        behaviour_axes: The one guidance axis each behaviour's observer watches (one model
+            per task: walk -> C_Px Fig. 7, side-step -> C_My Fig. 9, stand -> C_Mz Fig. 5).
+        mask_startup_s, mask_after_change_s: No new detection in the gait's start-up and
+            this long after a change of the applied behaviour (``MaskParams``).
+        validation_hold_s: Range of the hold time of a validation walk's commands (s).
+        std_cap_quantile: Envelope std cap: this quantile of the GP's std on the
+            validation walk (None: no cap; ``PerturbationObserver``).
         envelope: Envelope parameters (k is replaced by the calibrated widths).
         adaptation: PD adaptation law.
         partner_seed: Seed of the simulated people (shared by all runs).
@@ -89,7 +105,7 @@ class Config:
     noise: SensorNoise = field(default_factory=SensorNoise)
     behaviours: list[str] = field(default_factory=lambda: ["walk", "side_step", "stand"])
     training_s: float = 60.0
-    validation_s: float = 30.0
+    validation_s: float = 45.0
     n_components: int = 6
     n_inducing: int = 100
     n_subset: int = 300
@@ -99,6 +115,12 @@ class Config:
     cv_max_samples: int = 2000
     samples_grid: list[int] = field(default_factory=lambda: [100, 250, 500, 1000, 2000])
     false_alarms_per_min: float = 0.5
+    behaviour_axes: dict[str, str] = field(default_factory=lambda: {
+        "walk": "longitudinal", "side_step": "lateral", "stand": "vertical"})
+    mask_startup_s: float = 1.6
+    mask_after_change_s: float = 0.5
+    validation_hold_s: list[float] = field(default_factory=lambda: [3.0, 8.0])
+    std_cap_quantile: float | None = 0.9
     envelope: EnvelopeParams = field(default_factory=EnvelopeParams)
     adaptation: AdaptationParams = field(default_factory=_adaptation_defaults)
     partner_seed: int = 2014
@@ -131,6 +153,15 @@ class Config:
                                  f"in behaviours {self.behaviours}")
         if self.training_s < 5.0 or self.validation_s < 3.0:
             raise ValueError("training_s must be >= 5 s and validation_s >= 3 s")
+        for b in self.behaviours:
+            if self.behaviour_axes.get(b) not in self.envelope.axes:
+                raise ValueError(f"behaviour_axes[{b!r}] must be one of "
+                                 f"{sorted(self.envelope.axes)}, got "
+                                 f"{self.behaviour_axes.get(b)!r}")
+        if len(self.validation_hold_s) != 2 or not \
+                0 < self.validation_hold_s[0] <= self.validation_hold_s[1]:
+            raise ValueError(f"validation_hold_s must be [lo, hi] with 0 < lo <= hi, got "
+                             f"{self.validation_hold_s}")
         if self.observer_kernel not in ("auto", "se", "periodic"):
             raise ValueError(f"observer_kernel must be auto, se or periodic, got "
                              f"{self.observer_kernel!r}")
@@ -141,8 +172,7 @@ class Config:
                              f"{self.onset_s}")
 
 
-# The nested parameter dataclasses use postponed annotations; resolve them once so that
-# yaml_load_typed reads Config directly as well.
+# Nested dataclasses use postponed annotations: resolve them once for yaml_load_typed.
 resolve_types(Config)
 
 Models = WalkingModels
@@ -150,11 +180,16 @@ Models = WalkingModels
 
 # -------------------------------------------------------------------------- teach
 def _training_run(config: Config, behaviour: str, seed: int, duration: float, key: str):
+    """The training sweep (``key="training"``) or a validation walk (``"validation"``:
+    random commands held ``validation_hold_s``, the conditions of the evaluation)."""
     from lfd_drake.seeds import rng
 
-    s = int(rng(seed, key, behaviour).integers(2**62))
-    log = simulate(config, None, seed=s, duration=duration,
-                   schedule=training_schedule(behaviour, duration, config.gait),
+    g = rng(seed, key, behaviour)
+    s = int(g.integers(2**62))
+    schedule = (training_schedule(behaviour, duration, config.gait) if key == "training"
+                else validation_schedule(behaviour, duration, config.gait, g,
+                                         tuple(config.validation_hold_s)))
+    log = simulate(config, None, seed=s, duration=duration, schedule=schedule,
                    mode=BEHAVIOUR_MODES[behaviour],
                    initial_stand_up=0.0 if behaviour == "stand" else 1.0)
     if log["fell"]:
@@ -167,10 +202,10 @@ def teach(config: Config, seed: int, progress: bool = True) -> WalkingModels:
     """Training walks -> PCA -> periodic-kernel sparse GPs -> Table I -> calibration."""
     from tqdm.auto import tqdm
 
-    from lfd_drake.learning.gp import PostureEmbedding, StabilityModel, calibrate_k
+    from lfd_drake.learning.gp import PostureEmbedding, StabilityModel, calibrate_k, mask_flags
 
     start = time.perf_counter()
-    stability, ks, raw, training, validation = {}, {}, {}, {}, {}
+    stability, ks, raw, training, validation, caps = {}, {}, {}, {}, {}, {}
     fit_s, chosen = {}, {}
     rate = 1.0 / config.sensor_period_s
     for b in tqdm(config.behaviours, desc="training walks", disable=not progress, leave=False):
@@ -179,6 +214,7 @@ def teach(config: Config, seed: int, progress: bool = True) -> WalkingModels:
         Q, B, Y = analysis.gp_dataset(log)
         emb = PostureEmbedding("pca", config.n_components).fit(Q)
         Qv, Bv, Yv = analysis.gp_dataset(val)
+        masked = mask_flags(val["behaviour"], mask_params(config))[analysis.gp_rows(val)]
         Xv = StabilityModel.make_features(emb.transform(Qv), Bv)
         candidates = {}
         for kernel in (["se", "periodic"] if config.observer_kernel == "auto"
@@ -193,18 +229,27 @@ def teach(config: Config, seed: int, progress: bool = True) -> WalkingModels:
         chosen[b] = kernel
         model = candidates[kernel]
         mean, std = model.predict_batch(Xv)
-        ks[b] = np.asarray(calibrate_k((Yv - mean) / std, rate, config.false_alarms_per_min,
-                                       config.envelope))
+        if config.std_cap_quantile is not None:
+            caps[b] = np.quantile(std, config.std_cap_quantile, axis=0)
+            std = np.minimum(std, caps[b])
+        # Each parameter gets the whole target: only the behaviour's axis parameter can
+        # raise a detection. Masked ticks count as inside the envelope (no new detection).
+        z = (Yv - mean) / std
+        z[masked] = 0.0
+        ks[b] = np.array([calibrate_k(z[:, j], rate, config.false_alarms_per_min,
+                                      config.envelope) for j in range(z.shape[1])])
         m, s = Y[:, :2].mean(axis=0), Y[:, :2].std(axis=0)
         zr = (Yv[:, :2] - m) / s
+        zr[masked] = 0.0
         raw[b] = {"mean": m.tolist(), "std": s.tolist(),
-                  "k": [float(v) for v in calibrate_k(zr, rate, config.false_alarms_per_min,
-                                                      config.envelope)]}
+                  "k": [calibrate_k(zr[:, j], rate, config.false_alarms_per_min,
+                                    config.envelope) for j in range(2)]}
         stability[b] = model
         training[b] = {"t": log["t"], "q": Q, "behaviour": B, "stability": Y}
-        validation[b] = {"q": Qv, "behaviour": Bv, "stability": Yv, "mean": mean, "std": std}
+        validation[b] = {"q": Qv, "behaviour": Bv, "stability": Yv, "mean": mean, "std": std,
+                         "masked": masked}
     models = WalkingModels(stability=stability, k=ks, raw_cop=raw, training=training,
-                           validation=validation)
+                           validation=validation, std_cap=caps)
     models.learning = analysis_learning(config, models, fit_s, seed)
     models.learning["observer_kernel"] = chosen
     models.teach_wall_s = time.perf_counter() - start
@@ -277,7 +322,7 @@ def guidance_trial(config: Config, models, trial_id: int, seed: int) -> dict:
         log, ep = guided_run(config, models, trial_id, seed, adapt)
         behaviour = KIND_BEHAVIOUR[kind][0]
         out[name] = analysis.episode_metrics(log, ep, kind, models.raw_cop[behaviour],
-                                             config.envelope)
+                                             config.envelope, mask_params(config))
         if trial_id < len(config.kinds) and adapt:
             out["trace"] = report.compact_trace(log, ep, models.k[behaviour])
     return out
@@ -285,22 +330,12 @@ def guidance_trial(config: Config, models, trial_id: int, seed: int) -> dict:
 
 def free_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """A guidance-free walk at commanded speeds changing every 5..hold_s s."""
-    from lfd_drake.seeds import rng
-
-    g = rng(seed, "schedule")
-    times, speeds, t = [0.0], [float(g.uniform(-config.gait.max_backward,
-                                               config.gait.max_forward))], 0.0
-    while t < config.free_s:
-        t += float(g.uniform(5.0, max(config.hold_s, 5.0)))
-        times.append(t)
-        speeds.append(float(g.uniform(-config.gait.max_backward, config.gait.max_forward)))
-
-    def schedule(tt):
-        return [speeds[int(np.searchsorted(times, tt, side="right")) - 1], 0.0, 0.0, 1.0]
-
+    schedule = validation_schedule("walk", config.free_s, config.gait,
+                                   _rng(seed, "schedule"), (5.0, max(config.hold_s, 5.0)))
     log = simulate(config, models, seed=seed, duration=config.free_s, schedule=schedule,
                    behaviour="walk")
-    return analysis.free_metrics(log, models.raw_cop["walk"], config.envelope)
+    return analysis.free_metrics(log, models.raw_cop["walk"], config.envelope,
+                                 mask_params(config))
 
 
 BATCHES = {"guidance": guidance_trial, "free": free_trial}
@@ -324,7 +359,7 @@ def run_episode(config: Config, models: WalkingModels, seed: int, out_dir: Path,
         log, ep = guided_run(config, models, trial, seed, True)
     kind = config.kinds[trial]
     m = analysis.episode_metrics(log, ep, kind, models.raw_cop[KIND_BEHAVIOUR[kind][0]],
-                                 config.envelope)
+                                 config.envelope, mask_params(config))
     figs = report.learning_figures(models, out_dir)
     trace = report.compact_trace(log, ep, models.k[KIND_BEHAVIOUR[kind][0]])
     figs += report.trace_figures([trace | {"kind": kind}], out_dir)

@@ -20,11 +20,16 @@ SETTLE_S = 1.0
 CREDIT_S = 0.5
 
 
+def gp_rows(log: dict, settle_s: float = SETTLE_S) -> np.ndarray:
+    """The rows (bool) of a log with finite sensing after ``settle_s``."""
+    t = log["t"]
+    return (t >= settle_s) & np.all(np.isfinite(log["stability"]), axis=1) & np.all(
+        np.isfinite(log["q"]), axis=1)
+
+
 def gp_dataset(log: dict, model=None, settle_s: float = SETTLE_S):
     """``(Q, B, Y)`` rows of a log with finite sensing after ``settle_s``."""
-    t = log["t"]
-    ok = (t >= settle_s) & np.all(np.isfinite(log["stability"]), axis=1) & np.all(
-        np.isfinite(log["q"]), axis=1)
+    ok = gp_rows(log, settle_s)
     return log["q"][ok], log["behaviour"][ok], log["stability"][ok]
 
 
@@ -56,10 +61,12 @@ def raw_cop_z(stability, raw: dict) -> np.ndarray:
     return (s - np.asarray(raw["mean"])) / np.asarray(raw["std"])
 
 
-def raw_cop_detected(stability, raw: dict, envelope_params) -> np.ndarray:
+def raw_cop_detected(stability, raw: dict, envelope_params, masked=None) -> np.ndarray:
     """The baseline's debounced detection flags (n, 2): the observer's own
     :class:`~lfd_drake.learning.gp.envelope.Envelope` latch run on the raw CoP against a
-    fixed mean and std (no GP), with the calibrated widths ``raw["k"]``."""
+    fixed mean and std (no GP), with the calibrated widths ``raw["k"]``; at the ``masked``
+    ticks (the observer's transient mask) the sample counts as the mean (no new
+    detection), as in its calibration."""
     import dataclasses
 
     from lfd_drake.learning.gp import Envelope
@@ -69,7 +76,9 @@ def raw_cop_detected(stability, raw: dict, envelope_params) -> np.ndarray:
         envelope_params, k_per_parameter=dict(zip(names, map(float, raw["k"]), strict=True)),
         max_abs={}, axes={"longitudinal": "cop_x", "lateral": "cop_y"})
     env = Envelope(names, params)
-    y = np.asarray(stability, float)[:, :2]
+    y = np.asarray(stability, float)[:, :2].copy()
+    if masked is not None:
+        y[np.asarray(masked, bool)] = raw["mean"]
     n = len(y)
     states = env.run(y, np.tile(raw["mean"], (n, 1)), np.tile(raw["std"], (n, 1)))
     return states[:, env.DETECTED][:, :2]
@@ -100,10 +109,10 @@ def _displacement_velocity(log, t0: float, t1: float) -> np.ndarray:
 
 
 def episode_metrics(log: dict, episode, kind: str, raw: dict | None = None,
-                    envelope_params=None) -> dict:
+                    envelope_params=None, mask=None) -> dict:
     """Detection (observer), latency from force onset, direction, false alarms before the
     onset, task outcome and fall of one guided run; with ``raw`` also the raw-CoP
-    baseline's detection on the same run."""
+    baseline's detection on the same run (``mask``: the observer's ``MaskParams``)."""
     axis, sign = KIND_AXIS[kind]
     t = log["t"]
     onset, end = episode.onset, episode.end
@@ -127,7 +136,8 @@ def episode_metrics(log: dict, episode, kind: str, raw: dict | None = None,
         out["false_alarms_before_onset"] = int(sum(1 for i in onsets(any_det) if pre[i]))
         out["pre_onset_minutes"] = float(pre.sum() * (t[1] - t[0]) / 60.0) if len(t) > 1 else 0.0
     if raw is not None and axis in RAW_COP_COLUMN and len(t):
-        rd = raw_cop_detected(log["stability"], raw, envelope_params)[:, RAW_COP_COLUMN[axis]]
+        rd = raw_cop_detected(log["stability"], raw, envelope_params,
+                              _masked(log, mask))[:, RAW_COP_COLUMN[axis]]
         t_raw = _first_detection(t, rd, (onset, end + CREDIT_S))
         out["raw_cop_detected"] = t_raw is not None
         out["raw_cop_latency_s"] = None if t_raw is None else t_raw - onset
@@ -168,9 +178,19 @@ def outcome(log: dict, kind: str, onset: float, end: float) -> dict:
     return res
 
 
-def free_metrics(log: dict, raw: dict | None = None, envelope_params=None) -> dict:
+def _masked(log: dict, mask):
+    if mask is None:
+        return None
+    from lfd_drake.learning.gp import mask_flags
+
+    return mask_flags(log["behaviour"], mask)
+
+
+def free_metrics(log: dict, raw: dict | None = None, envelope_params=None, mask=None,
+                 raw_column: int = 0) -> dict:
     """False alarms (detection onsets, any axis) per minute of guidance-free walking, for
-    the observer and the raw-CoP baseline; falls."""
+    the observer and the raw-CoP baseline (on its ``raw_column``: 0 = cop_x, the walk's
+    axis; with the observer's ``mask``); falls."""
     t = log["t"]
     keep = t >= SETTLE_S + 0.5
     minutes = float(keep.sum() * (t[1] - t[0]) / 60.0) if len(t) > 1 else 0.0
@@ -182,7 +202,8 @@ def free_metrics(log: dict, raw: dict | None = None, envelope_params=None) -> di
         out["false_alarms_by_axis"] = [int(sum(1 for i in onsets(log["detected"][:, a])
                                                if keep[i])) for a in range(3)]
     if raw is not None and len(t):
-        rd = raw_cop_detected(log["stability"], raw, envelope_params).max(axis=1)
+        rd = raw_cop_detected(log["stability"], raw, envelope_params,
+                              _masked(log, mask))[:, raw_column]
         out["raw_cop_false_alarms"] = int(sum(1 for i in onsets(rd) if keep[i]))
     return out
 

@@ -24,7 +24,7 @@ noise:
   dropout_len: 5
 behaviours: [walk, side_step, stand]
 training_s: 60.0
-validation_s: 30.0
+validation_s: 45.0
 n_components: 6
 n_inducing: 100
 n_subset: 300
@@ -34,6 +34,14 @@ cv_folds: 5
 cv_max_samples: 2000
 samples_grid: [100, 250, 500, 1000, 2000]
 false_alarms_per_min: 0.5
+behaviour_axes:
+  side_step: lateral
+  stand: vertical
+  walk: longitudinal
+mask_startup_s: 1.6
+mask_after_change_s: 0.5
+validation_hold_s: [3.0, 8.0]
+std_cap_quantile: 0.9
 envelope:
   k: 3.0
   k_per_parameter: {}

@@ -52,7 +52,8 @@ def build_diagram(config, models=None, *, seed: int, mode: str = "walk",
 
         observer = builder.AddNamedSystem("gp_observer", GPPerturbationObserver(
             models.stability[behaviour], models.envelope(behaviour, config),
-            rate_hz=1.0 / config.sensor_period_s))
+            rate_hz=1.0 / config.sensor_period_s, mask=mask_params(config),
+            std_cap=models.std_cap.get(behaviour)))
         builder.Connect(station.GetOutputPort("joint_angles"),
                         observer.GetInputPort("joint_angles"))
         builder.Connect(station.GetOutputPort("behaviour_applied"),
@@ -85,7 +86,8 @@ def simulate(config, models, *, seed: int, duration: float, schedule, mode: str 
     behaviour`` and logs at the sensor rate.
 
     Returns a dict of arrays ``t``, ``q`` (joint angles), ``stability``, ``behaviour`` (in
-    effect), ``commanded``, ``truth`` (``[active, F_W]``), ``torso`` (xyz), ``yaw`` and, with
+    effect), ``commanded``, ``truth`` (``[active, F_W]``), ``phase`` (the controller's
+    ``gait_phase``), ``torso`` (xyz), ``yaw`` and, with
     an observer, ``mean``, ``std``, ``deviation``, ``guidance``, ``detected``; plus
     ``fell``, ``fall_time``, ``cause`` and ``real_time_factor``.
     """
@@ -110,7 +112,7 @@ def simulate(config, models, *, seed: int, duration: float, schedule, mode: str 
     sctx = station.GetMyContextFromRoot(ctx)
     octx = h.observer.GetMyContextFromRoot(ctx) if h.observer is not None else None
     outs = {"q": "joint_angles", "stability": "stability_parameters",
-            "behaviour": "behaviour_applied", "truth": "guidance_truth"}
+            "behaviour": "behaviour_applied", "truth": "guidance_truth", "phase": "gait_phase"}
     obs = {"mean": "predicted_mean", "std": "predicted_std",
            "deviation": "normalised_deviation", "guidance": "guidance", "detected": "detected"}
     log = {k: [] for k in ("t", "commanded", "torso", "yaw", *outs,
@@ -150,6 +152,40 @@ def simulate(config, models, *, seed: int, duration: float, schedule, mode: str 
     out.update(fell=fell, fall_time=fall_time, cause=cause,
                real_time_factor=float(sim_t / wall) if wall > 0 else float("nan"))
     return out
+
+
+def mask_params(config):
+    """The observer's transient mask of ``config`` (``MaskParams``)."""
+    from lfd_drake.learning.gp.observer import MaskParams
+
+    return MaskParams(config.mask_startup_s, config.mask_after_change_s,
+                      rate_hz=1.0 / config.sensor_period_s)
+
+
+def validation_schedule(behaviour: str, duration: float, gait, rng, hold=(3.0, 8.0)):
+    """A guidance-free validation walk of ``behaviour``: random commands, each held for a
+    time uniform in ``hold`` (s) -- the conditions of the evaluation (start-up, replans
+    at command changes), unlike the smooth training sweep. ``walk``: forward velocity
+    uniform in [-max_backward, max_forward]; ``side_step``: lateral velocity in
+    [-max_lateral, max_lateral]; ``stand``: stand-up fraction in [0, 1]."""
+    times, values, t = [], [], 0.0
+    while t < duration:
+        times.append(t)
+        if behaviour == "walk":
+            values.append([float(rng.uniform(-gait.max_backward, gait.max_forward)), 0.0,
+                           0.0, 1.0])
+        elif behaviour == "side_step":
+            values.append([0.0, float(rng.uniform(-gait.max_lateral, gait.max_lateral)),
+                           0.0, 1.0])
+        else:
+            values.append([0.0, 0.0, 0.0, float(rng.uniform(0.0, 1.0))])
+        t += float(rng.uniform(*hold))
+    times = np.array(times)
+
+    def schedule(tt):
+        return values[int(np.searchsorted(times, tt, side="right")) - 1]
+
+    return schedule
 
 
 def training_schedule(behaviour: str, duration: float, gait, start: float = 0.6):

@@ -23,6 +23,8 @@ class WalkingModels:
         training: Behaviour name -> training arrays (``q``, ``stability``, ``behaviour``,
             ``t``); not written by :meth:`save`.
         learning: Table I, learning curves, Fig. 3 relation, GP timing (JSON-able).
+        std_cap: Behaviour name -> the cap on the envelope's std per parameter (a quantile
+            of the GP's std on the validation walk); empty: no cap.
     """
 
     stability: dict
@@ -32,14 +34,18 @@ class WalkingModels:
     validation: dict = field(default_factory=dict)
     learning: dict = field(default_factory=dict)
     teach_wall_s: float = 0.0
+    std_cap: dict = field(default_factory=dict)
 
     def envelope(self, behaviour: str, config):
-        """The observer's :class:`Envelope` for ``behaviour`` with its calibrated widths."""
+        """The observer's :class:`Envelope` for ``behaviour`` with its calibrated widths,
+        watching only the behaviour's axis (``config.behaviour_axes``)."""
         from lfd_drake.learning.gp import Envelope
 
         model = self.stability[behaviour]
         ks = dict(zip(model.names, (float(v) for v in self.k[behaviour]), strict=True))
-        params = dataclasses.replace(config.envelope, k_per_parameter=ks)
+        axis = config.behaviour_axes[behaviour]
+        params = dataclasses.replace(config.envelope, k_per_parameter=ks,
+                                     axes={axis: config.envelope.axes[axis]})
         return Envelope(model.names, params)
 
     def adaptation_law(self, config):
@@ -57,7 +63,9 @@ class WalkingModels:
             files.append(f"stability_{name}.npz")
         (out_dir / "observer.json").write_text(json.dumps({
             "k": {b: [float(v) for v in ks] for b, ks in self.k.items()},
-            "raw_cop": self.raw_cop}, indent=1) + "\n")
+            "raw_cop": self.raw_cop,
+            "std_cap": {b: [float(v) for v in c] for b, c in self.std_cap.items()}},
+            indent=1) + "\n")
         return files + ["observer.json"]
 
     @classmethod
@@ -69,4 +77,5 @@ class WalkingModels:
         meta = json.loads((out_dir / "observer.json").read_text())
         stability = {b: StabilityModel.load(out_dir / f"stability_{b}.npz") for b in meta["k"]}
         return cls(stability=stability, k={b: np.asarray(v) for b, v in meta["k"].items()},
-                   raw_cop=meta["raw_cop"])
+                   raw_cop=meta["raw_cop"],
+                   std_cap={b: np.asarray(v) for b, v in meta.get("std_cap", {}).items()})

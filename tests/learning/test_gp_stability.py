@@ -130,4 +130,6 @@ def test_observer_step_api_reset_dropout_and_replay(fitted):
     states = obs.replay(Q, B, Y)
     np.testing.assert_array_equal(states[-1], obs.state)
     obs.reset()
-    np.testing.assert_array_equal(obs.state, obs.envelope.initial_state())
+    n = obs.envelope.state_size
+    np.testing.assert_array_equal(obs.state[:n], obs.envelope.initial_state())
+    np.testing.assert_array_equal(obs.state[n:], 0.0)      # no behaviour seen, no mask

@@ -16,7 +16,7 @@ from lfd_drake.learning.gp.envelope import (
     count_detections,
 )
 from lfd_drake.learning.gp.kernels import PeriodicARD, make_kernel, periodic_ard, se_ard
-from lfd_drake.learning.gp.observer import PerturbationObserver
+from lfd_drake.learning.gp.observer import MaskParams, PerturbationObserver, mask_flags
 from lfd_drake.learning.gp.sparse import SparseGP, SparseGPBank, exact_gp
 from lfd_drake.learning.gp.stability import (
     BEHAVIOUR_PARAMETERS,
@@ -30,4 +30,5 @@ __all__ = ["AdaptationLaw", "AdaptationParams", "PostureEmbedding", "pc_amplitud
            "GUIDANCE_AXES", "Envelope", "EnvelopeParams", "calibrate_k", "count_detections",
            "PeriodicARD", "make_kernel", "periodic_ard", "se_ard", "SparseGP", "SparseGPBank",
            "exact_gp", "BEHAVIOUR_PARAMETERS", "STABILITY_PARAMETERS", "STABILITY_UNITS",
-           "StabilityModel", "cross_validated_rmse", "rmse_vs_samples", "PerturbationObserver"]
+           "StabilityModel", "cross_validated_rmse", "rmse_vs_samples", "PerturbationObserver",
+           "MaskParams", "mask_flags"]

@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from lfd_drake.learning.gp.envelope import GUIDANCE_AXES, Envelope
-from lfd_drake.learning.gp.observer import PerturbationObserver
+from lfd_drake.learning.gp.observer import MaskParams, PerturbationObserver
 from lfd_drake.learning.gp.stability import StabilityModel
 
 __all__ = ["GPPerturbationObserver"]
@@ -65,20 +65,31 @@ class GPPerturbationObserver(LeafSystem):
         envelope: An :class:`~lfd_drake.learning.gp.envelope.Envelope` over
             ``model.names``.
         rate_hz: Update rate (Hz).
+        mask: Optional :class:`~lfd_drake.learning.gp.observer.MaskParams`: no new
+            detection during the gait's start-up and after a change of the behaviour
+            parameters (its ``rate_hz`` is replaced by this system's).
+        std_cap: Optional bound (P,) on the predictive std the envelope uses
+            (:class:`~lfd_drake.learning.gp.observer.PerturbationObserver`).
     """
 
-    def __init__(self, model: StabilityModel, envelope: Envelope, rate_hz: float = 100.0):
+    def __init__(self, model: StabilityModel, envelope: Envelope, rate_hz: float = 100.0,
+                 mask: MaskParams | None = None, std_cap=None):
         super().__init__()
-        self.core = PerturbationObserver(model, envelope)   # type and name checks
         if not (np.isfinite(rate_hz) and rate_hz > 0):
             raise ValueError(f"rate_hz must be a positive number, got {rate_hz!r}")
+        if mask is not None:
+            if not isinstance(mask, MaskParams):
+                raise TypeError(f"mask must be MaskParams, got {type(mask).__name__}")
+            mask = MaskParams(mask.startup_s, mask.after_change_s, mask.change_threshold,
+                              float(rate_hz))
+        self.core = PerturbationObserver(model, envelope, mask, std_cap)   # checks
         self.model = model
         self.envelope = envelope
         P = len(model.names)
         self._q = self.DeclareVectorInputPort("joint_angles", model.n_joints)
         self._b = self.DeclareVectorInputPort("behaviour_parameters", int(model.n_behaviour))
         self._y = self.DeclareVectorInputPort("stability_parameters", P)
-        self._state = self.DeclareDiscreteState(envelope.initial_state())
+        self._state = self.DeclareDiscreteState(self.core.initial_state())
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate_hz, 0.0, self._update)
         env = envelope
         for name, sl in (("predicted_mean", env.MEAN), ("predicted_std", env.STD),
