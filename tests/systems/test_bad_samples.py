@@ -216,6 +216,21 @@ def _segmenter():
                                    "memory_velocities": np.zeros(12)}
 
 
+def _gp_observer():
+    from lfd_drake.learning.gp import Envelope, StabilityModel
+    from lfd_drake.learning.gp.synthetic import synthetic_gait
+    from lfd_drake.systems.learners.gp_observer import GPPerturbationObserver
+
+    g = synthetic_gait(200, seed=2, velocity=np.linspace(0.08, 0.0, 200))
+    names = ("cop_x", "cop_y")
+    X = StabilityModel.make_features(g["joint_angles"], g["behaviour"])
+    model = StabilityModel("se", n_inducing=10, n_subset=50, max_iter=5).fit(
+        X, g["stability"][:, :2], names)
+    return GPPerturbationObserver(model, Envelope(names)), {
+        "joint_angles": g["joint_angles"][50], "behaviour_parameters": g["behaviour"][50],
+        "stability_parameters": g["stability"][50, :2]}
+
+
 #: Every online system. A new one is one line here.
 SYSTEMS = [
     Case("butterworth_lowpass", _lowpass, "dropout", nan_ok=("y",), recovers_exactly=True),
@@ -243,6 +258,7 @@ SYSTEMS = [
          nan_missing=("tutor", "memory_poses")),
     Case("hand_object_segmenter", _segmenter, "fault", period=1 / 30.0,
          nan_missing=("tutor_filtered",)),
+    Case("gp_perturbation_observer", _gp_observer, "fault", entry=1),
 ]
 
 
