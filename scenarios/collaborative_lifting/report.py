@@ -165,18 +165,28 @@ def markdown(config, metrics: dict) -> str:
         f"{m['real_time_factor_mean']:.1f}.", ""])
 
 
+_WINNER = {"ours": "our controller", "gmr": "the paper's controller",
+           "tie": "neither controller (tie)"}
+
+
+def _pct(v: float) -> str:
+    """A nan-safe percentage."""
+    return "n/a" if v != v else f"{v:.0%}"
+
+
+def _causes(row: dict) -> str:
+    return ", ".join(f"{k}: {v}" for k, v in sorted(row["failures_by_cause"].items())) or "none"
+
+
 def _controllers_md(m: dict) -> list[str]:
     """The paper's eq. (4) beside the uncertainty-aware variant, same trials (paired)."""
     c = m.get("controllers")
     if not c:
         return []
     p, o, t = c["paper"], c["ours"], c["paired"]
-    f = lambda v: "n/a" if v != v else f"{v:.0%}"  # noqa: E731 - nan-safe percentage
-    causes = lambda r: ", ".join(f"{k}: {v}" for k, v in sorted(  # noqa: E731
-        r["failures_by_cause"].items())) or "none"
+    f, causes = _pct, _causes
     ab = m["abrupt_stop"]
-    winner = {"ours": "our controller", "gmr": "the paper's controller",
-              "tie": "neither controller (tie)"}[t["winner"]]
+    winner = _WINNER[t["winner"]]
     return [
         "## The paper's controller beside ours (uncertainty-aware blend)", "",
         "| | paper eq. (4) | ours |", "|---|---|---|",
@@ -215,11 +225,8 @@ def _adaptive_md(m: dict) -> list[str]:
     if not a:
         return []
     p, o, t = a["paper"], a["ours"], a["paired"]
-    f = lambda v: "n/a" if v != v else f"{v:.0%}"  # noqa: E731 - nan-safe percentage
-    causes = lambda r: ", ".join(f"{k}: {v}" for k, v in sorted(  # noqa: E731
-        r["failures_by_cause"].items())) or "none"
-    winner = {"ours": "our controller", "gmr": "the paper's controller",
-              "tie": "neither controller (tie)"}[t["winner"]]
+    f, causes = _pct, _causes
+    winner = _WINNER[t["winner"]]
     return [
         "## Adaptive partners (the same subjects adapting to the robot)", "",
         "| | paper eq. (4) | ours |", "|---|---|---|",

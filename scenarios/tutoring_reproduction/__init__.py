@@ -253,24 +253,23 @@ def _linked(run, roles: dict, carried: str = "red_block") -> dict:
             "moved_intended": run.plan is not None and run.plan.carried == carried}
 
 
+def _reproduction_trial(config: Config, models, trial_id: int, seed: int, mode: str) -> dict:
+    i = trial_id % config.n_tutors
+    pl = _placement(seed, mode)
+    roles = _roles(models, i, pl, seed)
+    run = simulate(config, models, placement=pl, mode=mode,
+                   primitive=models.primitives[i], ranking=roles["ranking"])
+    return _row(run, tutor=i, batch=mode, **_linked(run, roles))
+
+
 def one_handed_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """Right hand up: reproduce with one hand at a new placement."""
-    i = trial_id % config.n_tutors
-    pl = _placement(seed, "one_handed")
-    roles = _roles(models, i, pl, seed)
-    run = simulate(config, models, placement=pl, mode="one_handed",
-                   primitive=models.primitives[i], ranking=roles["ranking"])
-    return _row(run, tutor=i, batch="one_handed", **_linked(run, roles))
+    return _reproduction_trial(config, models, trial_id, seed, "one_handed")
 
 
 def bimanual_trial(config: Config, models, trial_id: int, seed: int) -> dict:
     """Both hands up: one block in each hand, the task-space relation unchanged."""
-    i = trial_id % config.n_tutors
-    pl = _placement(seed, "bimanual")
-    roles = _roles(models, i, pl, seed)
-    run = simulate(config, models, placement=pl, mode="bimanual",
-                   primitive=models.primitives[i], ranking=roles["ranking"])
-    return _row(run, tutor=i, batch="bimanual", **_linked(run, roles))
+    return _reproduction_trial(config, models, trial_id, seed, "bimanual")
 
 
 def linked_trial(config: Config, models, trial_id: int, seed: int) -> dict:
