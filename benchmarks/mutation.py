@@ -49,6 +49,8 @@ DEFAULT_TESTS: dict[str, list[str]] = {
     "lfd_drake/learning/gp/adaptation.py": ["tests/learning/test_gp_adaptation.py"],
     "lfd_drake/learning/primitives/attractor.py": ["tests/learning/test_primitives_attractor.py",
                                                    "tests/learning/test_primitives_adapt_start.py"],
+    "lfd_drake/learning/primitives/alignment.py": ["tests/learning/test_primitives_alignment.py"],
+    "lfd_drake/learning/tutoring/memory.py": ["tests/learning/test_tutoring_memory.py"],
 }
 SHARED_TEST_FILES = ["tests/conftest.py", "tests/helpers.py"]
 
