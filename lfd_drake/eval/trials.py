@@ -168,13 +168,14 @@ def _run_pool(fn, config, models, todo, workers, finished) -> None:
         for fut in cf.as_completed(futures):
             finished(fut.result())
     except BaseException:
-        # KeyboardInterrupt (or a worker crash): drop the queue, stop the running trials.
-        for fut in futures if "futures" in locals() else ():
-            fut.cancel()
+        # KeyboardInterrupt (or a worker crash): stop the running trials; the executor then
+        # finds its pool broken and fails every queued trial itself. (Cancelling the queued
+        # futures first races with that: CPython 3.11's manager thread then sets an
+        # exception on a cancelled future and prints an InvalidStateError traceback.)
         for proc in list((getattr(ex, "_processes", None) or {}).values()):
             if proc.is_alive():
                 proc.terminate()
-        ex.shutdown(wait=True, cancel_futures=True)
+        ex.shutdown(wait=True)
         raise
     ex.shutdown(wait=True)
 
