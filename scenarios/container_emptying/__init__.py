@@ -39,6 +39,7 @@ from .episode import (  # noqa: F401 (contract)
     closed_loop_row,
     paired_runs,
     simulate,
+    teacher_demo,
 )
 from .models import ContainerModels, select_and_fit
 from .models import stack as _stack
@@ -148,18 +149,8 @@ Models = ContainerModels
 
 # -------------------------------------------------------------------------- teach
 def _demo_task(config: Config, pos_id: int, rep: int, seed: int) -> Demo:
-    from lfd_drake.seeds import rng as named_rng
-
-    rng = named_rng(seed, "demonstration", pos_id, rep)
-    params = TeacherParams.sample(rng)
-    xy = np.asarray(INITIAL_POSITIONS[pos_id - 1]) + rng.uniform(
-        -config.position_jitter_m, config.position_jitter_m, 2)
-    demo = simulate(config, driver="teacher", start_xy=xy, seed=int(rng.integers(2**62)),
-                    teacher_params=params, time_limit_s=config.demo_time_limit_s,
-                    hold_after_s=config.done_hold_s)
-    demo.position_id = pos_id
-    demo.extra.update(rep=rep, start_xy=xy.tolist())
-    return demo
+    return teacher_demo(config, "demonstration", INITIAL_POSITIONS, TeacherParams, pos_id, rep,
+                        seed)
 
 
 def fit_models(config: Config, demos: list[Demo]) -> ContainerModels:

@@ -29,7 +29,7 @@ from lfd_drake.eval import stats
 from lfd_drake.learning.aliasing import conditional_spread, opposed_share
 from lfd_drake.seeds import rng
 
-from .episode import SILL_STAGES, simulate
+from .episode import SILL_STAGES, simulate, teacher_demo
 from .models import ContainerModels, select_and_fit, stack
 
 #: The box of this condition (a :data:`~lfd_drake.systems.stations.container.BOXES` name).
@@ -89,16 +89,8 @@ def demo_task(config, pos_id: int, rep: int, seed: int):
     """One sill-box demonstration from :data:`SILL_POSITIONS` ``pos_id`` (jittered)."""
     from lfd_drake.partners.sill_teacher import SillTeacherParams
 
-    gen = rng(seed, "aliased_demonstration", pos_id, rep)
-    params = SillTeacherParams.sample(gen)
-    xy = np.asarray(SILL_POSITIONS[pos_id - 1]) + gen.uniform(
-        -config.position_jitter_m, config.position_jitter_m, 2)
-    demo = simulate(config, driver="teacher", start_xy=xy, seed=int(gen.integers(2**62)),
-                    teacher_params=params, time_limit_s=config.demo_time_limit_s,
-                    hold_after_s=config.done_hold_s, box=BOX)
-    demo.position_id = pos_id
-    demo.extra.update(rep=rep, start_xy=xy.tolist())
-    return demo
+    return teacher_demo(config, "aliased_demonstration", SILL_POSITIONS, SillTeacherParams,
+                        pos_id, rep, seed, box=BOX)
 
 
 def teach(config, seed: int, progress: bool = True) -> ContainerModels:

@@ -99,6 +99,25 @@ def build_diagram(config, models=None, *, driver: str, seed: int,
                                     controller=ctrl, logs=logs)
 
 
+def teacher_demo(config, key: str, positions, params_cls, pos_id: int, rep: int, seed: int,
+                 box: str = "container") -> Demo:
+    """One teacher demonstration from ``positions[pos_id - 1]`` (jittered by
+    ``config.position_jitter_m``), the teacher's parameters drawn by ``params_cls.sample``;
+    every draw from ``rng(seed, key, pos_id, rep)``."""
+    from lfd_drake.seeds import rng
+
+    gen = rng(seed, key, pos_id, rep)
+    params = params_cls.sample(gen)
+    xy = np.asarray(positions[pos_id - 1]) + gen.uniform(
+        -config.position_jitter_m, config.position_jitter_m, 2)
+    demo = simulate(config, driver="teacher", start_xy=xy, seed=int(gen.integers(2**62)),
+                    teacher_params=params, time_limit_s=config.demo_time_limit_s,
+                    hold_after_s=config.done_hold_s, box=box)
+    demo.position_id = pos_id
+    demo.extra.update(rep=rep, start_xy=xy.tolist())
+    return demo
+
+
 def simulate(config, *, driver: str, start_xy, seed: int, models=None,
              teacher_params=None, time_limit_s: float | None = None,
              dropout_prob: float = 0.0, recording=None, hold_after_s: float = 0.0,
